@@ -1,0 +1,101 @@
+"""Typed messages that flow along the graph's edges.
+
+Units are in the names: metres (``_m``), millimetres (``_mm``), seconds (``_s``). Positions are in
+the camera optical frame (REP 103: x right, y down, z forward). Arrays are never written after a
+message is built: a message is shared by every consumer of its slot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+Vec3 = tuple[float, float, float]
+HandSource = Literal["skin", "skeleton"]
+HandState = Literal["tracking", "waiting"]
+
+
+def vec3(a: np.ndarray | None) -> Vec3 | None:
+    """A finite 3-vector as a tuple of floats, or None when absent or not finite."""
+    if a is None:
+        return None
+    arr = np.asarray(a, dtype=np.float64).reshape(3)
+    if not np.all(np.isfinite(arr)):
+        return None
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+@dataclass(frozen=True, eq=False)
+class Frame:
+    """One registered RGB-D frame from a source.
+
+    ``rgb`` uint8 (H,W,3) in RGB order; ``depth_mm`` uint16 (H,W), 0 = no reading; ``K`` (3,3)
+    pinhole intrinsics; ``skeleton_m`` float32 (15,3) with NaN for untracked joints, or None when
+    the source carries no body tracker. Ground truth is for evaluation only: no node reads it.
+    """
+
+    seq: int
+    stamp_s: float
+    rgb: np.ndarray
+    depth_mm: np.ndarray
+    K: np.ndarray
+    skeleton_m: np.ndarray | None = None
+    hand_gt_m: np.ndarray | None = None
+    face_gt_m: np.ndarray | None = None
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        h, w = self.depth_mm.shape
+        return int(h), int(w)
+
+
+@dataclass(frozen=True, eq=False)
+class Joints:
+    """The 15 body-tracker joints (order of ``config.JOINT_NAMES``), NaN where not tracked."""
+
+    seq: int
+    stamp_s: float
+    positions_m: np.ndarray  # (15, 3) float64
+
+    def get(self, index: int) -> Vec3 | None:
+        return vec3(self.positions_m[index])
+
+
+@dataclass(frozen=True)
+class Cluster:
+    """One skin blob: its palm-centre estimate, size and image bounding box (u0, v0, u1, v1)."""
+
+    position_m: Vec3
+    points: int
+    bbox_px: tuple[int, int, int, int]
+    distance_to_robot_m: float
+
+
+@dataclass(frozen=True)
+class SkinResult:
+    """The skin branch's output for one frame: ``/object`` (or None, with the reason)."""
+
+    seq: int
+    stamp_s: float
+    object_m: Vec3 | None
+    clusters: tuple[Cluster, ...] = ()
+    skin_points: int = 0
+    depth_points: int = 0
+    face_removed_points: int = 0
+    reason: str | None = None
+
+
+@dataclass(frozen=True)
+class HandPose:
+    """``/hand_followed`` for one frame: the selected position, or None with the reason."""
+
+    seq: int
+    stamp_s: float
+    position_m: Vec3 | None
+    source: HandSource | None
+    state: HandState
+    reason: str | None = None
+    skin_m: Vec3 | None = None
+    skeleton_m: Vec3 | None = None

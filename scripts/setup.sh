@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Create .venv and install handtrack with its test tools (idempotent). Usage: scripts/setup.sh [--test]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  "$PY" -m venv .venv
+fi
+if [ "${1:-}" = "--test" ]; then
+  .venv/bin/pip install --quiet --disable-pip-version-check -e '.[test]'
+  # Browser tests drive Debian's Chromium (Playwright cannot download its own browser here).
+  if ! command -v chromium >/dev/null 2>&1; then
+    if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq chromium >/dev/null
+  fi
+else
+  .venv/bin/pip install --quiet --disable-pip-version-check -e .
+fi

@@ -1,0 +1,91 @@
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from pipeline.config import Config, apply_patch
+from pipeline.messages import Frame
+from pipeline.skeleton import SkeletonNode
+from pipeline.skin.node import SkinNode, palm_centre
+from pipeline.sources.synthetic import HandoverScene
+
+
+def _run(cfg: Config, frame: Frame, with_skeleton: bool = True):
+    joints = SkeletonNode().process(cfg, frame) if with_skeleton else None
+    return SkinNode().process(cfg, frame, joints)
+
+
+@pytest.mark.parametrize("space", ["ycbcr", "hsv", "normrg"])
+@pytest.mark.parametrize("index", [0, 45, 75, 110])
+def test_object_is_the_palm_centre_within_2cm(scene_vga: HandoverScene, space: str, index: int) -> None:
+    cfg = apply_patch(Config(), {"skin": {"color_space": space}})
+    frame = scene_vga.render(index)
+    res = _run(cfg, frame)
+    assert res.object_m is not None, res.reason
+    assert np.linalg.norm(np.array(res.object_m) - frame.hand_gt_m) < 0.02
+    assert res.face_removed_points > 0
+
+
+def test_qvga_works_too(scene_qvga: HandoverScene) -> None:
+    frame = scene_qvga.render(75)
+    res = _run(apply_patch(Config(), {"skin": {"stride": 1}}), frame)
+    assert res.object_m is not None
+    assert np.linalg.norm(np.array(res.object_m) - frame.hand_gt_m) < 0.025
+
+
+def test_palm_centre_lies_behind_the_visible_surface() -> None:
+    p = palm_centre(np.array([0.0, 0.0, 1.0]), 0.03)
+    assert np.allclose(p, [0, 0, 1.03])
+    q = palm_centre(np.array([0.3, 0.4, 1.2]), 0.026)
+    assert np.linalg.norm(q) == pytest.approx(1.3 + 0.026)
+
+
+def test_face_is_removed_even_when_it_is_nearest_the_robot(reach_frame: Frame) -> None:
+    # Put the robot right in front of the face: without face removal the face wins.
+    face = reach_frame.face_gt_m
+    robot = [float(face[0]), float(face[1]), float(face[2]) - 0.3]
+    near_face = apply_patch(Config(), {"robot": {"position_m": robot}})
+    no_removal = apply_patch(near_face, {"face": {"remove_near_head": False}})
+    wrong = _run(no_removal, reach_frame)
+    assert wrong.object_m is not None and np.linalg.norm(np.array(wrong.object_m) - face) < 0.12
+    right = _run(near_face, reach_frame)
+    assert right.object_m is not None and np.linalg.norm(np.array(right.object_m) - face) > 0.3
+
+
+def test_last_head_is_used_when_the_skeleton_is_lost(scene_vga: HandoverScene) -> None:
+    face = scene_vga.render(0).face_gt_m
+    cfg = apply_patch(Config(), {"robot": {"position_m": [float(face[0]), float(face[1]), float(face[2]) - 0.3]}})
+    node, skel = SkinNode(), SkeletonNode()
+    f0 = scene_vga.render(0)
+    node.process(cfg, f0, skel.process(cfg, f0))
+    lost = dataclasses.replace(scene_vga.render(3), skeleton_m=None)
+    res = node.process(cfg, lost, skel.process(cfg, lost))
+    assert res.object_m is not None and np.linalg.norm(np.array(res.object_m) - face) > 0.3
+
+
+def test_empty_depth_band_gives_a_reason(reach_frame: Frame) -> None:
+    cfg = apply_patch(Config(), {"skin": {"depth": {"near_m": 6.0, "far_m": 7.0}}})
+    node = SkinNode()
+    res = node.process(cfg, reach_frame, None)
+    assert res.object_m is None and "no depth reading in range" in (res.reason or "")
+    assert node.waiting_reason == res.reason
+
+
+def test_no_skin_and_size_limits_give_reasons(reach_frame: Frame) -> None:
+    res = _run(apply_patch(Config(), {"skin": {"ycbcr": {"cr": [250, 255]}}}), reach_frame)
+    assert res.object_m is None and "no ycbcr skin pixels" in (res.reason or "")
+    res = _run(apply_patch(Config(), {"skin": {"cluster": {"min_points": 5000, "max_points": 6000}}}), reach_frame)
+    assert res.object_m is None and "no skin cluster" in (res.reason or "")
+
+
+def test_depth_holes_do_not_move_the_estimate(reach_frame: Frame) -> None:
+    cfg = Config()
+    rng = np.random.default_rng(0)
+    depth = reach_frame.depth_mm.copy()
+    depth[rng.random(depth.shape) < 0.3] = 0  # 30 % of readings missing
+    holed = dataclasses.replace(reach_frame, depth_mm=depth)
+    a, b = _run(cfg, reach_frame), _run(cfg, holed)
+    assert a.object_m is not None and b.object_m is not None
+    assert np.linalg.norm(np.array(a.object_m) - np.array(b.object_m)) < 0.01

@@ -1,0 +1,92 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.config import Config, apply_patch
+from pipeline.messages import Joints, SkinResult
+from pipeline.select import SelectorNode, prox, skeleton_hand
+
+LEFT, RIGHT = 5, 8
+
+
+def joints(seq: int = 0, stamp: float = 0.0, left=(0.3, 0.1, 1.2), right=(-0.3, 0.3, 1.6)) -> Joints:
+    p = np.full((15, 3), np.nan)
+    p[0] = (0.0, -0.4, 1.8)
+    if left is not None:
+        p[LEFT] = left
+    if right is not None:
+        p[RIGHT] = right
+    return Joints(seq, stamp, p)
+
+
+@pytest.mark.parametrize(("offset_m", "expected"), [(0.0, "skeleton"), (0.099, "skeleton"), (0.101, "skin"),
+                                                    (0.5, "skin")])
+def test_prox_switches_at_10cm(offset_m: float, expected: str) -> None:
+    skel = (0.3, 0.1, 1.2)
+    skin = (0.3 + offset_m, 0.1, 1.2)
+    pos, src = prox(skin, skel, 0.10)
+    assert src == expected
+    assert pos == (skin if expected == "skin" else skel)
+
+
+def test_prox_with_one_side_missing() -> None:
+    assert prox(None, (1.0, 0.0, 0.0), 0.1) == ((1.0, 0.0, 0.0), "skeleton")
+    assert prox((1.0, 0.0, 0.0), None, 0.1) == ((1.0, 0.0, 0.0), "skin")
+    assert prox(None, None, 0.1) == (None, None)
+
+
+def test_skeleton_hand_nearest_the_robot_or_fixed_side() -> None:
+    j = joints()
+    robot = (0.5, 0.46, 0.49)
+    assert skeleton_hand(j, "nearest", robot) == (0.3, 0.1, 1.2)
+    assert skeleton_hand(j, "right", robot) == (-0.3, 0.3, 1.6)
+    # Mirrored tracker: the hand nearest the robot is reported as right, "nearest" still finds it.
+    mirrored = joints(left=(-0.3, 0.3, 1.6), right=(0.3, 0.1, 1.2))
+    assert skeleton_hand(mirrored, "nearest", robot) == (0.3, 0.1, 1.2)
+    assert skeleton_hand(joints(left=None), "left", robot) is None
+    assert skeleton_hand(None, "nearest", robot) is None
+
+
+def skin(seq: int, stamp: float, pos=(0.3, 0.1, 1.2), reason: str = "no skin") -> SkinResult:
+    return SkinResult(seq, stamp, pos, reason=None if pos else reason)
+
+
+def test_selector_counts_and_uses_skin_when_the_skeleton_is_wrong() -> None:
+    cfg = Config()
+    node = SelectorNode()
+    elbow_as_hand = joints(left=(0.3, 0.1, 1.45))  # 25 cm behind the real hand
+    p = node.process(cfg, skin(0, 0.0), elbow_as_hand)
+    assert (p.source, p.position_m, p.state) == ("skin", (0.3, 0.1, 1.2), "tracking")
+    p = node.process(cfg, skin(1, 0.033), joints(stamp=0.033, left=(0.31, 0.1, 1.21)))
+    assert p.source == "skeleton"
+    assert node.selected == {"skin": 1, "skeleton": 1}
+
+
+def test_stale_skeleton_counts_as_absent() -> None:
+    p = SelectorNode().process(Config(), skin(10, 1.0), joints(stamp=0.5, left=(0.31, 0.1, 1.2)))
+    assert p.source == "skin"
+
+
+def test_error_and_wait_without_skin() -> None:
+    cfg = apply_patch(Config(), {"health": {"wait_timeout_s": 0.5}})
+    node = SelectorNode()
+    node.process(cfg, skin(0, 0.0), joints())
+    # Shortly after: the skeleton hand is used only while it agrees with the last skin hand.
+    p = node.process(cfg, skin(1, 0.1, None), joints(stamp=0.1, left=(0.31, 0.1, 1.2)))
+    assert (p.state, p.source) == ("tracking", "skeleton")
+    p = node.process(cfg, skin(2, 0.2, None), joints(stamp=0.2, left=(0.6, 0.1, 1.2)))
+    assert (p.state, p.position_m) == ("tracking", None)
+    # Past the timeout: waiting, no position at all, the skin branch's reason, however good the skeleton.
+    p = node.process(cfg, skin(3, 0.7, None, "no skin cluster in depth range"), joints(stamp=0.7))
+    assert (p.state, p.position_m, p.source) == ("waiting", None, None)
+    assert p.reason == "no skin cluster in depth range"
+    assert node.waiting_reason == p.reason
+    # And it resumes by itself.
+    p = node.process(cfg, skin(4, 0.8), joints(stamp=0.8))
+    assert p.state == "tracking" and p.position_m is not None and node.waiting_reason is None
+
+
+def test_never_any_skin_is_waiting_from_the_start() -> None:
+    p = SelectorNode().process(Config(), skin(0, 0.0, None, "no depth reading"), joints())
+    assert p.state == "waiting" and p.position_m is None
