@@ -1,0 +1,53 @@
+"""The command line, run as a user runs it."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "server.cli", *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)
+
+
+def test_synth_then_track_gives_one_line_per_frame(tmp_path: Path) -> None:
+    rec = tmp_path / "scene.npz"
+    r = run("synth", "--scenario", "handover", "--frames", "12", "--seed", "3", "--out", str(rec))
+    assert r.returncode == 0, r.stderr
+    data = np.load(rec)
+    assert data["rgb"].shape == (12, 480, 640, 3) and data["hand_gt"].shape == (12, 3)
+    out = tmp_path / "poses.jsonl"
+    r = run("track", str(rec), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "12 frames" in r.stderr
+    lines = [json.loads(s) for s in out.read_text().splitlines()]
+    assert [m["seq"] for m in lines] == list(range(12))
+    for m in lines:
+        err = np.linalg.norm([m["position"][k] for k in "xyz"] - data["hand_gt"][m["seq"]])
+        assert err < 0.03
+
+
+def test_track_names_the_missing_key(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, rgb=np.zeros((2, 4, 4, 3), np.uint8), stamp=np.zeros(2), K=np.eye(3))
+    r = run("track", str(bad), "--out", str(tmp_path / "o.jsonl"))
+    assert r.returncode == 2 and "'depth'" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_serve_refuses_a_bad_config_naming_the_field(tmp_path: Path) -> None:
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("skin:\n  depth:\n    near_m: 2\n    far_m: 1\n")
+    r = run("serve", "--config", str(cfg), "--port", "0")
+    assert r.returncode == 2 and "skin.depth" in r.stderr and "near_m" in r.stderr
+
+
+def test_help_lists_the_commands() -> None:
+    r = run("--help")
+    assert r.returncode == 0 and all(c in r.stdout for c in ("serve", "track", "synth"))
