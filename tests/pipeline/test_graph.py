@@ -106,7 +106,7 @@ async def test_a_failing_skin_node_is_restarted_and_the_graph_recovers(monkeypat
         await until(lambda: g.health()["state"] == "tracking")
         fail["on"] = True
         await until(lambda: g.health()["state"] == "error")
-        assert "node skin: RuntimeError: boom" == g.health()["reason"]
+        assert g.health()["reason"] == "node skin: RuntimeError: boom"
         fail["on"] = False
         await until(lambda: g.health()["state"] == "tracking")
         assert g.health()["nodes"]["skin"]["restarts"] >= 1
