@@ -1,17 +1,18 @@
 # handtrack configuration. Every key is optional: a missing key takes the default shown here.
 # The same model validates PATCH /api/config at run time; unknown keys are rejected.
 # Units are in the names: _m metres, _s seconds. Positions are in the camera optical frame
-# (x right, y down, z forward).
+# (x right, y down, z forward). Ranges are [low, high].
 
 camera:
   frame_id: camera          # frame_id of every published message
 
 source:
   kind: synthetic           # synthetic | replay
-  scenario: handover        # synthetic scene (a person reaching towards the robot and back)
+  scenario: handover        # synthetic scene: handover, under_car, arm_swap, elbow_as_hand, frozen_joint,
+                            # hand_near_face, skin_distractor, lighting_drift, fast_motion, hand_leaves, two_people
   resolution: vga           # vga (640x480) | qvga (320x240), synthetic only
   fps: 30                   # synthetic frame rate, Hz
-  seed: 0                   # synthetic scene seed: person, skin tone, clothes, distance
+  seed: 0                   # synthetic scene seed: person, skin tone, clothes, distance, speed
   path: null                # replay: the .npz recording
   loop: true                # replay: start again at the end (false: stop, state waiting)
   realtime: true            # replay: at the recorded rate (false: as fast as possible)
@@ -22,8 +23,9 @@ robot:
   position_m: [0.5, 0.46, 0.49]
 
 skin:
-  color_space: ycbcr        # ycbcr | hsv | normrg
-  stride: 2                 # sample every n-th pixel in each direction (1 = all pixels)
+  color_space: ycbcr        # ycbcr | hsv | normrg | combined (skin where all of `combined` agree)
+  combined: [ycbcr, hsv, normrg]
+  stride: 2                 # sample every n-th pixel (at 640 px width; scaled with the width)
   depth:                    # depth segmentation, done first: only this band is colour-tested
     near_m: 0.5
     far_m: 3.5
@@ -38,25 +40,67 @@ skin:
   normrg:                   # r = R/(R+G+B), g = G/(R+G+B)
     r: [0.36, 0.60]
     g: [0.24, 0.37]
+  adaptive:                 # automatic threshold tuning from the tracked hand (and the face at start)
+    enabled: false
+    rate: 0.25              # how fast the tuned ranges follow, per frame
+    gate: 0.1               # learn from pixels this far outside the current range (fraction of scale)
+    min_width: 0.08         # narrowest tuned range (fraction of scale)
+    limits:                 # hard limits: tuned ranges never leave these
+      ycbcr:
+        y: [20, 255]
+        cr: [120, 200]
+        cb: [60, 150]
+      hsv:
+        h: [0, 35]
+        s: [15, 230]
+        v: [20, 255]
+      normrg:
+        r: [0.30, 0.75]
+        g: [0.18, 0.40]
   cluster:                  # Euclidean clustering (kd-tree on a voxel-downsampled cloud)
     voxel_m: 0.01
     tolerance_m: 0.03
     min_points: 30          # cluster sizes count sampled points (see stride)
     max_points: 50000
+    max_extent_m: 0.35      # wider clusters are no hand (boxes, floor, walls)
   palm_offset_m: 0.025      # palm centre lies this far behind the visible skin, along the ray
 
 face:
-  remove_near_head: true    # drop skin points within radius_m of the /head joint
+  remove_near_head: true    # drop skin points within radius_m of the /head joint (or the last face seen)
   radius_m: 0.16
-  head_max_age_s: 1.0       # the last /head seen is used this long after the skeleton is lost
+  head_max_age_s: 1.0       # the last /head or face seen is used this long after losing it
+  drop_behind: true         # drop skin farther from the camera than the face + behind_margin_m
+  behind_margin_m: 0.3
+  detector:                 # OpenCV Haar frontal-face cascade, in its own node, at its own rate
+    enabled: false
+    every_n_frames: 6       # 30 Hz / 6 = 5 Hz
+    scale_factor: 1.1
+    min_neighbors: 4
+    min_face_m: 0.12        # smallest face searched, metres at the head's distance
+    max_age_s: 1.0          # oldest detection still used
+    overlap: 0.3            # a skin cluster this much inside a face box is removed
+
+track:                      # Kalman filter on the skin hand and the search region it predicts
+  kalman: true
+  roi: true
+  accel_noise: 8.0          # m/s^2
+  measurement_noise_m: 0.01 # at 1.5 m; grows with the square of distance
+  roi_margin_m: 0.15        # region half-size around the predicted hand...
+  roi_sigmas: 3.0           # ...plus this many predicted standard deviations
+  full_frame_every: 10      # search the whole frame every n frames (a nearer hand may appear)
+  lost_after_s: 0.5         # forget the track after this long without a hand
 
 skeleton:
   hand: nearest             # nearest (to the robot) | left | right; body trackers mirror sides
 
 selector:
-  mode: prox                # prox: skin if farther than switch_distance_m from the skeleton hand
-  switch_distance_m: 0.10
+  mode: prox                # prox | fusion
+  switch_distance_m: 0.10   # prox: skin when farther than this from the skeleton hand
   skeleton_max_age_s: 0.2   # an older skeleton counts as absent
+  frozen_frames: 3          # a skeleton hand repeated exactly this many frames is frozen (0: off)
+  fusion:
+    window: 6               # last n estimates of both branches
+    outlier_m: 0.08         # dropped when this far from the window's median
 
 health:
   wait_timeout_s: 0.5       # no skin hand for this long: state waiting, no position published

@@ -51,7 +51,9 @@ class CameraConfig(_Model):
 
 class SourceConfig(_Model):
     kind: Literal["synthetic", "replay"] = Field("synthetic", description="where frames come from")
-    scenario: Literal["handover"] = Field("handover", description="synthetic scene to render")
+    scenario: Literal["handover", "under_car", "arm_swap", "elbow_as_hand", "frozen_joint", "hand_near_face",
+                      "skin_distractor", "lighting_drift", "fast_motion", "hand_leaves", "two_people"] = Field(
+        "handover", description="synthetic scenario to render (see README, Scenarios)")
     resolution: Literal["vga", "qvga"] = Field("vga", description="synthetic frame size: 640x480 or 320x240")
     fps: float = Field(30.0, gt=0, le=1000, description="synthetic frame rate (Hz)")
     seed: int = Field(0, ge=0, le=2**31 - 1, description="synthetic scene seed (deterministic)")
@@ -107,11 +109,30 @@ class NormRGConfig(_Model):
     g: Range = Field((0.24, 0.37), description="g = G/(R+G+B) range")
 
 
+class SpaceLimits(_Model):
+    """Hard limits for automatic threshold tuning: tuned ranges never leave these."""
+
+    ycbcr: YCbCrConfig = YCbCrConfig(y=(20.0, 255.0), cr=(120.0, 200.0), cb=(60.0, 150.0))
+    hsv: HSVConfig = HSVConfig(h=(0.0, 35.0), s=(15.0, 230.0), v=(20.0, 255.0))
+    normrg: NormRGConfig = NormRGConfig(r=(0.30, 0.75), g=(0.18, 0.40))
+
+
+class AdaptiveConfig(_Model):
+    enabled: bool = Field(False, description="re-estimate the skin ranges each frame from the tracked hand")
+    rate: float = Field(0.25, gt=0.0, le=1.0, description="how fast tuned ranges follow (EMA weight per frame)")
+    gate: float = Field(0.1, gt=0.0, le=0.5, description="accept pixels this far outside the current range "
+                        "(fraction of the channel's full scale)")
+    min_width: float = Field(0.08, gt=0.0, le=1.0, description="narrowest tuned range (fraction of full scale)")
+    limits: SpaceLimits = SpaceLimits()
+
+
 class ClusterConfig(_Model):
     voxel_m: float = Field(0.01, gt=0.0, le=0.1, description="voxel size of the downsampled cloud")
     tolerance_m: float = Field(0.03, gt=0.0, le=0.5, description="Euclidean cluster tolerance")
     min_points: int = Field(30, ge=1, le=10_000_000, description="smallest cluster kept (sampled points)")
     max_points: int = Field(50_000, ge=1, le=10_000_000, description="largest cluster kept (sampled points)")
+    max_extent_m: float = Field(0.35, gt=0.0, le=10.0, description="clusters wider than this (robust extent) "
+                                "are no hand: boxes, floor, walls")
 
     @model_validator(mode="after")
     def _min_below_max(self) -> ClusterConfig:
@@ -120,23 +141,57 @@ class ClusterConfig(_Model):
         return self
 
 
+ColourSpace = Literal["ycbcr", "hsv", "normrg"]
+
+
 class SkinConfig(_Model):
-    color_space: Literal["ycbcr", "hsv", "normrg"] = Field("ycbcr", description="skin colour space")
-    stride: int = Field(2, ge=1, le=8, description="pixel sampling step (1 = every pixel)")
+    color_space: Literal["ycbcr", "hsv", "normrg", "combined"] = Field(
+        "ycbcr", description="skin colour space; combined: skin where every space in `combined` agrees")
+    combined: tuple[ColourSpace, ...] = Field(("ycbcr", "hsv", "normrg"), min_length=1,
+                                              description="spaces that must agree for color_space=combined")
+    stride: int = Field(2, ge=1, le=8, description="pixel sampling step at 640 px width, scaled to the frame "
+                        "width so that point counts do not depend on resolution (1 = every pixel)")
     depth: DepthConfig = DepthConfig()
     ycbcr: YCbCrConfig = YCbCrConfig()
     hsv: HSVConfig = HSVConfig()
     normrg: NormRGConfig = NormRGConfig()
+    adaptive: AdaptiveConfig = AdaptiveConfig()
     cluster: ClusterConfig = ClusterConfig()
     palm_offset_m: float = Field(
         0.025, ge=0.0, le=0.1, description="palm centre lies this far behind the visible skin, along the ray"
     )
 
 
+class DetectorConfig(_Model):
+    enabled: bool = Field(False, description="run OpenCV's Haar frontal-face cascade in its own node")
+    every_n_frames: int = Field(6, ge=1, le=1000, description="detect on every n-th frame (30 Hz / 6 = 5 Hz)")
+    scale_factor: float = Field(1.1, gt=1.0, le=2.0, description="cascade pyramid step")
+    min_neighbors: int = Field(4, ge=0, le=50, description="cascade detections needed to accept a face")
+    min_face_m: float = Field(0.12, gt=0.0, le=1.0, description="smallest face searched, metres at the head")
+    max_age_s: float = Field(1.0, gt=0.0, le=60.0, description="oldest detection still used")
+    overlap: float = Field(0.3, gt=0.0, le=1.0, description="cluster removed when this share of it is in a face box")
+
+
 class FaceConfig(_Model):
-    remove_near_head: bool = Field(True, description="drop skin points near the /head joint")
+    remove_near_head: bool = Field(True, description="drop skin points near the /head joint (or the last face seen)")
     radius_m: float = Field(0.16, ge=0.0, le=1.0, description="radius around /head that is removed")
-    head_max_age_s: float = Field(1.0, gt=0.0, le=60.0, description="oldest /head joint still used")
+    head_max_age_s: float = Field(1.0, gt=0.0, le=60.0, description="oldest /head joint or face still used")
+    drop_behind: bool = Field(True, description="drop skin farther from the camera than the face + margin "
+                              "(the hand is expected in front)")
+    behind_margin_m: float = Field(0.3, ge=0.0, le=5.0, description="how far behind the face skin is still kept")
+    detector: DetectorConfig = DetectorConfig()
+
+
+class TrackConfig(_Model):
+    kalman: bool = Field(True, description="constant-velocity Kalman filter (filterpy) on the skin hand")
+    roi: bool = Field(True, description="search only a region around the predicted hand")
+    accel_noise: float = Field(8.0, gt=0.0, le=1000.0, description="process noise: acceleration, m/s^2")
+    measurement_noise_m: float = Field(0.01, gt=0.0, le=1.0, description="skin estimate noise at 1.5 m "
+                                       "(grows with the square of distance)")
+    roi_margin_m: float = Field(0.15, gt=0.0, le=2.0, description="region half-size around the predicted hand")
+    roi_sigmas: float = Field(3.0, ge=0.0, le=10.0, description="plus this many predicted standard deviations")
+    full_frame_every: int = Field(10, ge=1, le=10_000, description="search the whole frame every n frames")
+    lost_after_s: float = Field(0.5, gt=0.0, le=60.0, description="forget the track after this long unseen")
 
 
 class SkeletonConfig(_Model):
@@ -145,10 +200,18 @@ class SkeletonConfig(_Model):
     )
 
 
+class FusionConfig(_Model):
+    window: int = Field(6, ge=1, le=100, description="last n estimates (both branches) in the window")
+    outlier_m: float = Field(0.08, gt=0.0, le=2.0, description="discard estimates this far from the median")
+
+
 class SelectorConfig(_Model):
-    mode: Literal["prox"] = Field("prox", description="selection rule")
+    mode: Literal["prox", "fusion"] = Field("prox", description="selection rule")
     switch_distance_m: float = Field(0.10, gt=0.0, le=2.0, description="prox: use skin when farther apart")
     skeleton_max_age_s: float = Field(0.2, gt=0.0, le=10.0, description="older skeleton counts as absent")
+    frozen_frames: int = Field(3, ge=0, le=1000, description="a skeleton hand repeated exactly this many frames "
+                               "is frozen and counts as absent (0: never)")
+    fusion: FusionConfig = FusionConfig()
 
 
 class HealthConfig(_Model):
@@ -169,6 +232,7 @@ class Config(_Model):
     robot: RobotConfig = RobotConfig()
     skin: SkinConfig = SkinConfig()
     face: FaceConfig = FaceConfig()
+    track: TrackConfig = TrackConfig()
     skeleton: SkeletonConfig = SkeletonConfig()
     selector: SelectorConfig = SelectorConfig()
     health: HealthConfig = HealthConfig()
@@ -237,3 +301,44 @@ def apply_patch(current: Config, patch: Any) -> Config:
         raise ConfigError([{"loc": "(root)", "msg": "patch must be a JSON object", "type": "type_error"}], "patch")
     merged = deep_merge(current.model_dump(mode="json"), patch)
     return validate_config(merged, "patch")
+
+
+def _leaves(model: type[BaseModel], prefix: str = "") -> list[tuple[str, Any]]:
+    out: list[tuple[str, Any]] = []
+    for name, f in model.model_fields.items():
+        ann = f.annotation
+        if isinstance(ann, type) and issubclass(ann, BaseModel):
+            out += _leaves(ann, f"{prefix}{name}.")
+        else:
+            out.append((prefix + name, f))
+    return out
+
+
+def config_keys() -> list[str]:
+    """Every leaf key of the configuration, dotted (``skin.depth.near_m``)."""
+    return [k for k, _ in _leaves(Config)]
+
+
+def reference_table() -> str:
+    """The README's configuration reference, made from the model (so it cannot go stale)."""
+    import typing
+
+    defaults = Config().model_dump(mode="json")
+    rows = ["| key | default | allowed | meaning |", "|---|---|---|---|"]
+    for key, f in _leaves(Config):
+        value: Any = defaults
+        for part in key.split("."):
+            value = value[part]
+        allowed = []
+        for m in f.metadata:
+            for attr, sym in (("gt", ">"), ("ge", "≥"), ("lt", "<"), ("le", "≤")):
+                bound = getattr(m, attr, None)
+                if bound is not None:
+                    allowed.append(f"{sym} {bound}")
+        ann = f.annotation
+        if typing.get_origin(ann) is typing.Literal:
+            allowed.append(" \\| ".join(typing.get_args(ann)))
+        shown = yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
+        desc = (f.description or "").replace("|", "\\|")
+        rows.append(f"| `{key}` | `{shown}` | {', '.join(allowed)} | {desc} |")
+    return "\n".join(rows)

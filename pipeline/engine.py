@@ -266,6 +266,15 @@ class SourceStage(Stage):
         self.out.put(frame)
 
 
+@dataclass(frozen=True)
+class Side:
+    """A side input. ``required(seq, config)``: in lockstep, the frame whose value must be there
+    before the stage runs on frame ``seq`` (default: that very frame; -1: never wait)."""
+
+    slot: Slot[Any]
+    required: Callable[[int, Any], int] | None = None
+
+
 class MapStage(Stage):
     """Calls ``process(config, trigger, *sides)`` for each new trigger value."""
 
@@ -275,15 +284,17 @@ class MapStage(Stage):
         graph: Graph,
         trigger: Slot[Any],
         out: Slot[Any] | None,
-        sides: Sequence[Slot[Any]] = (),
+        sides: Sequence[Slot[Any] | Side] = (),
         threaded: bool = True,
     ):
         super().__init__(node, graph)
         self.trigger = trigger
-        self.sides = tuple(sides)
+        self._sides = tuple(s if isinstance(s, Side) else Side(s) for s in sides)
+        self.sides = tuple(s.slot for s in self._sides)
         self.out = out
         self.threaded = threaded
         self._seen = 0
+        self._failures_seen = 0
 
     def spec(self) -> StageSpec:
         outs = (self.out.name,) if self.out is not None else ()
@@ -291,10 +302,12 @@ class MapStage(Stage):
 
     async def _side_values(self, seq: int) -> list[Any]:
         if self.graph.lockstep:
-            # Offline: wait (briefly) for the side input of this very frame, for determinism.
+            # Offline: wait for the side inputs this frame needs, so results are deterministic.
+            cfg = self.graph.config
+            need = [seq if s.required is None else s.required(seq, cfg) for s in self._sides]
             deadline = self.graph.clock() + self.graph.lockstep_timeout_s
-            while any(getattr(s.value, "seq", -1) < seq for s in self.sides):
-                if self.graph.clock() > deadline:
+            while any(n >= 0 and getattr(s.slot.value, "seq", -1) < n for s, n in zip(self._sides, need, strict=True)):
+                if self.graph.clock() > deadline or self.graph.failures != self._failures_seen:
                     break
                 await asyncio.sleep(0.0002)
         return [s.value for s in self.sides]
@@ -304,6 +317,7 @@ class MapStage(Stage):
         if self._seen and version > self._seen + 1:
             self.stats.skipped += version - self._seen - 1
         self._seen = version
+        self._failures_seen = self.graph.failures
         sides = await self._side_values(getattr(item, "seq", 0))
         cfg = self.graph.config
         t0 = time.perf_counter()

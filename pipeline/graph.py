@@ -1,6 +1,7 @@
 """The one place where nodes are wired.
 
     capture ──frames──┬──> skeleton ──joints──┬──────────────> publish_joints
+                      ├──> face_detector ─faces─┐ (head)  (every n-th frame, own node)
                       │                       ├─(head)─┐
                       └──> skin <─────────────┘        │
                             │ skin ────────────> publish_object
@@ -19,11 +20,12 @@ from typing import Any
 
 from pipeline.bus import Bus
 from pipeline.config import Config
-from pipeline.engine import Graph, MapStage, Source, SourceStage, TimerStage
+from pipeline.engine import Graph, MapStage, Side, Source, SourceStage, TimerStage
 from pipeline.health import HealthMonitor
 from pipeline.publish import BranchPublisher, HandPublisher
 from pipeline.select import SelectorNode
 from pipeline.skeleton import SkeletonNode
+from pipeline.skin.facedetect import FaceDetectorNode, last_due
 from pipeline.skin.node import SkinNode
 from pipeline.sources.replay import ReplaySource
 from pipeline.sources.synthetic import SyntheticSource
@@ -49,6 +51,7 @@ class TrackingGraph(Graph):
 
     monitor: HealthMonitor
     selector: SelectorNode
+    skin_node: SkinNode
     source_stage: SourceStage
     owns_source: bool
 
@@ -66,6 +69,7 @@ class TrackingGraph(Graph):
             "nodes": self.node_stats(),
             "selected": dict(self.selector.selected),
             "clients": self.bus.stats(),
+            "skin_thresholds": self.skin_node.tuner.snapshot() if self.config.skin.adaptive.enabled else None,
         }
 
 
@@ -75,13 +79,15 @@ def build_graph(config: Config, *, source: Source | None = None, bus: Bus | None
     bus = bus if bus is not None else Bus()
     g = TrackingGraph(config, bus, lockstep=lockstep)
     g.owns_source = source is None
-    frames, joints, skin = g.slot("frames"), g.slot("joints"), g.slot("skin")
+    frames, joints, skin, faces = g.slot("frames"), g.slot("joints"), g.slot("skin"), g.slot("faces")
     poses, published = g.slot("poses"), g.slot("published")
 
     g.source_stage = SourceStage(source or make_source(config), g, frames, done=published if lockstep else None)
     g.add(g.source_stage)
     g.add(MapStage(SkeletonNode(), g, frames, joints, threaded=False))
-    g.add(MapStage(SkinNode(), g, frames, skin, sides=[joints]))
+    g.add(MapStage(FaceDetectorNode(), g, frames, faces, sides=[joints]))
+    g.skin_node = SkinNode()
+    g.add(MapStage(g.skin_node, g, frames, skin, sides=[joints, Side(faces, last_due)]))
     g.selector = SelectorNode()
     g.add(MapStage(g.selector, g, skin, poses, sides=[joints], threaded=False))
     g.add(MapStage(HandPublisher(bus), g, poses, published, threaded=False))

@@ -13,7 +13,7 @@ from typing import Literal
 import numpy as np
 
 Vec3 = tuple[float, float, float]
-HandSource = Literal["skin", "skeleton"]
+HandSource = Literal["skin", "skeleton", "fused"]
 HandState = Literal["tracking", "waiting"]
 
 
@@ -44,6 +44,7 @@ class Frame:
     skeleton_m: np.ndarray | None = None
     hand_gt_m: np.ndarray | None = None
     face_gt_m: np.ndarray | None = None
+    faces_gt_m: np.ndarray | None = None  # (F,3): every person's head centre
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -85,6 +86,11 @@ class SkinResult:
     depth_points: int = 0
     face_removed_points: int = 0
     reason: str | None = None
+    filtered_m: Vec3 | None = None  # Kalman posterior of the hand
+    covariance_m2: tuple[float, ...] | None = None  # its 3x3 position covariance, row-major
+    roi_px: tuple[int, int, int, int] | None = None  # search region (u0, v0, u1, v1); None = full frame
+    searched_px: int = 0  # pixels the depth band was taken from
+    removed_clusters: int = 0  # clusters dropped as faces (detector boxes) or as too big
 
 
 @dataclass(frozen=True)
@@ -99,3 +105,4 @@ class HandPose:
     reason: str | None = None
     skin_m: Vec3 | None = None
     skeleton_m: Vec3 | None = None
+    covariance_m2: tuple[float, ...] | None = None

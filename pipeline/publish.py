@@ -1,7 +1,9 @@
 """Publishers: graph messages to the topic schema of the WebSocket API, onto the bus.
 
 Every topic uses one message shape: ``{"topic", "seq", "stamp", "frame_id", "position", "source",
-"state", "reason"}`` with ``position`` ``{"x","y","z"}`` in metres (camera optical frame) or null.
+"state", "reason", "covariance"}`` with ``position`` ``{"x","y","z"}`` in metres (camera optical
+frame) or null and ``covariance`` the 3x3 position covariance (m^2, row-major, 9 numbers) or null.
+``/object`` also carries ``filtered``: the skin branch's Kalman estimate.
 """
 
 from __future__ import annotations
@@ -21,19 +23,23 @@ def position(p: Vec3 | None) -> dict[str, float] | None:
 
 
 def message(topic: str, seq: int, stamp_s: float, frame_id: str, pos: Vec3 | None, source: str | None,
-            state: str, reason: str | None) -> dict[str, Any]:
+            state: str, reason: str | None, covariance: tuple[float, ...] | None = None) -> dict[str, Any]:
     return {"topic": topic, "seq": seq, "stamp": stamp_s, "frame_id": frame_id, "position": position(pos),
-            "source": source, "state": state, "reason": reason}
+            "source": source, "state": state, "reason": reason,
+            "covariance": None if covariance is None or pos is None else list(covariance)}
 
 
 def pose_message(pose: HandPose, frame_id: str) -> dict[str, Any]:
     return message("/hand_followed", pose.seq, pose.stamp_s, frame_id, pose.position_m, pose.source,
-                   pose.state, pose.reason)
+                   pose.state, pose.reason, pose.covariance_m2)
 
 
 def object_message(skin: SkinResult, frame_id: str) -> dict[str, Any]:
     state = "tracking" if skin.object_m is not None else "waiting"
-    return message("/object", skin.seq, skin.stamp_s, frame_id, skin.object_m, "skin", state, skin.reason)
+    msg = message("/object", skin.seq, skin.stamp_s, frame_id, skin.object_m, "skin", state, skin.reason,
+                  skin.covariance_m2)
+    msg["filtered"] = position(skin.filtered_m)
+    return msg
 
 
 def joint_messages(joints: Joints, frame_id: str) -> list[dict[str, Any]]:

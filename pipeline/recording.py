@@ -3,7 +3,8 @@
 Required: ``rgb`` uint8 (N,H,W,3) RGB order; ``depth`` uint16 (N,H,W) millimetres, 0 = no
 reading, registered to ``rgb``; ``stamp`` float64 (N,) seconds; ``K`` float64 (3,3).
 Optional: ``skeleton`` float32 (N,15,3) metres, camera frame, NaN where untracked (joint order of
-``config.JOINT_NAMES``); ``hand_gt`` and ``face_gt`` float32 (N,3), NaN where absent.
+``config.JOINT_NAMES``); ``hand_gt`` and ``face_gt`` float32 (N,3), NaN where absent; ``faces_gt`` float32 (N,F,3),
+every person's head centre (for scoring face confusions).
 Unknown keys are ignored. Any missing key or wrong shape/dtype raises ``RecordingError`` naming it.
 """
 
@@ -31,6 +32,7 @@ class Recording:
     skeleton: np.ndarray | None = None
     hand_gt: np.ndarray | None = None
     face_gt: np.ndarray | None = None
+    faces_gt: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.stamp.shape[0])
@@ -48,6 +50,7 @@ class Recording:
             skeleton_m=opt(self.skeleton),
             hand_gt_m=opt(self.hand_gt),
             face_gt_m=opt(self.face_gt),
+            faces_gt_m=opt(self.faces_gt),
         )
 
     @staticmethod
@@ -69,6 +72,7 @@ class Recording:
             skeleton=stack("skeleton_m", np.float32),
             hand_gt=stack("hand_gt_m", np.float32),
             face_gt=stack("face_gt_m", np.float32),
+            faces_gt=stack("faces_gt_m", np.float32),
         )
 
 
@@ -93,7 +97,7 @@ def load_recording(path: str | Path) -> Recording:
         if missing:
             raise RecordingError(f"{p}: missing required key(s) {', '.join(repr(k) for k in missing)}")
         try:
-            arrays = {k: data[k] for k in ("rgb", "depth", "stamp", "K", "skeleton", "hand_gt", "face_gt")
+            arrays = {k: data[k] for k in ("rgb", "depth", "stamp", "K", "skeleton", "hand_gt", "face_gt", "faces_gt")
                       if k in data.files}
         except (ValueError, zipfile.BadZipFile, OSError) as exc:
             raise RecordingError(f"{p}: corrupt array data ({exc})") from None
@@ -105,15 +109,18 @@ def load_recording(path: str | Path) -> Recording:
     _check("depth", depth, np.uint16, (n, h, w))
     _check("stamp", stamp, np.float64, (n,))
     _check("K", K, np.float64, (3, 3))
-    for key, shape in (("skeleton", (n, 15, 3)), ("hand_gt", (n, 3)), ("face_gt", (n, 3))):
+    faces = arrays.get("faces_gt")
+    for key, shape in (("skeleton", (n, 15, 3)), ("hand_gt", (n, 3)), ("face_gt", (n, 3)),
+                       ("faces_gt", (n, None if faces is None else faces.shape[1], 3))):
         if key in arrays:
             _check(key, arrays[key], np.float32, shape)
-    return Recording(rgb, depth, stamp, K, arrays.get("skeleton"), arrays.get("hand_gt"), arrays.get("face_gt"))
+    return Recording(rgb, depth, stamp, K, arrays.get("skeleton"), arrays.get("hand_gt"), arrays.get("face_gt"),
+                     faces)
 
 
 def save_recording(rec: Recording, path: str | Path) -> None:
     arrays = {"rgb": rec.rgb, "depth": rec.depth, "stamp": rec.stamp, "K": rec.K}
-    for key in ("skeleton", "hand_gt", "face_gt"):
+    for key in ("skeleton", "hand_gt", "face_gt", "faces_gt"):
         val = getattr(rec, key)
         if val is not None:
             arrays[key] = val

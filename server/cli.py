@@ -10,6 +10,7 @@ from pathlib import Path
 
 from pipeline.config import Config, ConfigError, load_config
 from pipeline.recording import RecordingError
+from pipeline.sources.scenes import SCENARIOS
 
 
 def _load(path: str | None) -> Config:
@@ -87,7 +88,7 @@ def parser() -> argparse.ArgumentParser:
     t.set_defaults(fn=cmd_track)
 
     y = sub.add_parser("synth", help="write a synthetic recording with ground truth")
-    y.add_argument("--scenario", default="handover", choices=["handover"])
+    y.add_argument("--scenario", default="handover", choices=list(SCENARIOS))
     y.add_argument("--frames", type=int, default=150)
     y.add_argument("--seed", type=int, default=0)
     y.add_argument("--resolution", default="vga", choices=["vga", "qvga"])

@@ -19,7 +19,7 @@ import yaml
 
 from pipeline.config import JOINT_NAMES, Config
 from pipeline.messages import Frame
-from pipeline.sources.synthetic import HandoverScene
+from pipeline.sources.scenes import SyntheticScene
 
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "artifacts"
@@ -31,17 +31,17 @@ def cfg() -> Config:
 
 
 @pytest.fixture(scope="session")
-def scene_vga() -> HandoverScene:
-    return HandoverScene("vga", seed=0)
+def scene_vga() -> SyntheticScene:
+    return SyntheticScene("handover", "vga", 0)
 
 
 @pytest.fixture(scope="session")
-def scene_qvga() -> HandoverScene:
-    return HandoverScene("qvga", seed=1)
+def scene_qvga() -> SyntheticScene:
+    return SyntheticScene("handover", "qvga", 1)
 
 
 @pytest.fixture(scope="session")
-def reach_frame(scene_vga: HandoverScene) -> Frame:
+def reach_frame(scene_vga: SyntheticScene) -> Frame:
     """A VGA frame with the arm fully reached out towards the robot."""
     return scene_vga.render(75)
 
@@ -135,10 +135,10 @@ def ground_truth(seq: int, cfg: Config | None = None) -> np.ndarray:
     return scene.joints_c(seq / c.source.fps)[JOINT_NAMES.index("left_hand")]
 
 
-_SCENES: dict[tuple[Any, ...], HandoverScene] = {}
+_SCENES: dict[tuple[Any, ...], SyntheticScene] = {}
 
 
-def _scene_for(*key: Any) -> HandoverScene:
+def _scene_for(*key: Any) -> SyntheticScene:
     if key not in _SCENES:
-        _SCENES[key] = HandoverScene(*key)
+        _SCENES[key] = SyntheticScene("handover", *key)
     return _SCENES[key]

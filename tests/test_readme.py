@@ -1,31 +1,17 @@
-"""The README stays true: every config key is in its reference, and the commands it gives exist."""
+"""The README stays true: its configuration reference is the model's, and the commands exist."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import BaseModel
-
-from pipeline.config import Config
+from pipeline.config import reference_table
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _keys(model: type[BaseModel], prefix: str = "") -> list[str]:
-    out = []
-    for name, f in model.model_fields.items():
-        ann = f.annotation
-        if isinstance(ann, type) and issubclass(ann, BaseModel):
-            out += _keys(ann, f"{prefix}{name}.")
-        else:
-            out.append(prefix + name)
-    return out
-
-
-def test_every_config_key_is_documented() -> None:
+def test_config_reference_is_generated_from_the_model() -> None:
     readme = (ROOT / "README.md").read_text()
-    missing = [k for k in _keys(Config) if f"| `{k}` |" not in readme]
-    assert not missing, f"README configuration reference lacks {missing}"
+    assert reference_table() in readme, "run: .venv/bin/python scripts/update_readme.py"
 
 
 def test_ci_runs_the_readme_test_command() -> None:

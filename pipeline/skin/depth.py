@@ -6,15 +6,23 @@ import numpy as np
 
 
 def depth_candidates(
-    depth_mm: np.ndarray, near_m: float, far_m: float, stride: int = 1
+    depth_mm: np.ndarray, near_m: float, far_m: float, stride: int = 1,
+    roi: tuple[int, int, int, int] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pixels (sampled every ``stride``) whose depth reading lies in [near_m, far_m].
 
-    Returns (u, v, z_m): column and row in the full image, depth in metres. A zero reading (no
-    depth) is never a candidate, whatever the range.
+    ``roi`` (u0, v0, u1, v1, end-exclusive) restricts the search to a rectangle. Returns
+    (u, v, z_m): column and row in the full image, depth in metres. A zero reading (no depth) is
+    never a candidate, whatever the range. The sampling grid is the same with or without ``roi``.
     """
     if depth_mm.ndim != 2:
         raise ValueError(f"depth must be (H,W), got shape {depth_mm.shape}")
+    u_off = v_off = 0
+    if roi is not None:
+        u0, v0, u1, v1 = roi
+        # Start on the full frame's sampling grid, so a region samples the same pixels.
+        u_off, v_off = -(-u0 // stride) * stride, -(-v0 // stride) * stride
+        depth_mm = depth_mm[v_off:v1, u_off:u1]
     sub = depth_mm[::stride, ::stride] if stride > 1 else depth_mm
     lo = max(int(np.ceil(near_m * 1000.0)), 1)
     hi = int(np.floor(far_m * 1000.0))
@@ -24,6 +32,9 @@ def depth_candidates(
     if stride > 1:
         iy *= stride
         ix *= stride
+    if u_off or v_off:
+        ix += u_off
+        iy += v_off
     return ix, iy, z_m
 
 

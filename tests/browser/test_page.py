@@ -32,7 +32,7 @@ def test_page_shows_tracking_live_pose_and_nodes(server: ServerProcess, browser:
     first = page.locator("#pseq").inner_text()
     expect(page.locator("#pseq")).not_to_have_text(first, timeout=3_000)  # the pose updates
     assert page.locator("#pz").inner_text() != "–"
-    expect(page.locator("#nodes tbody tr")).to_have_count(8)
+    expect(page.locator("#nodes tbody tr")).to_have_count(len(server.get("/api/health").json()["nodes"]))
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "status-page.png"), full_page=True)
     page.close()

@@ -4,14 +4,27 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.config import Config, ConfigError, apply_patch, deep_merge, load_config
+import yaml
+
+from pipeline.config import Config, ConfigError, apply_patch, config_keys, deep_merge, load_config
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_config_yaml_documents_the_defaults() -> None:
-    # config.yaml is the documented reference: it must say exactly what the code defaults to.
+    # config.yaml is the documented reference: it must say exactly what the code defaults to...
     assert load_config(ROOT / "config.yaml") == Config()
+    # ...and name every key.
+    data = yaml.safe_load((ROOT / "config.yaml").read_text())
+    missing = []
+    for key in config_keys():
+        node = data
+        for part in key.split("."):
+            if not isinstance(node, dict) or part not in node:
+                missing.append(key)
+                break
+            node = node[part]
+    assert not missing
 
 
 def test_missing_file_names_the_file(tmp_path: Path) -> None:

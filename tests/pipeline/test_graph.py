@@ -14,7 +14,7 @@ from pipeline.config import Config, apply_patch
 from pipeline.graph import build_graph
 from pipeline.messages import Frame
 from pipeline.skin.node import SkinNode
-from pipeline.sources.synthetic import HandoverScene
+from pipeline.sources.scenes import SyntheticScene
 
 CFG = apply_patch(Config(), {"source": {"resolution": "qvga"}, "health": {"wait_timeout_s": 0.3}})
 
@@ -25,7 +25,7 @@ class ControlledSource:
     name = "capture"
 
     def __init__(self) -> None:
-        self.scene = HandoverScene("qvga", seed=1)
+        self.scene = SyntheticScene("handover", "qvga", 1)
         self.i = 0
         self.stalled = False
         self.broken = False
@@ -126,7 +126,7 @@ async def test_source_config_change_swaps_the_source() -> None:
 def test_describe_lists_nodes_and_edges() -> None:
     d = build_graph(CFG, source=ControlledSource()).describe()
     names = [n["name"] for n in d["nodes"]]
-    assert names[:4] == ["capture", "skeleton", "skin", "selector"]
+    assert names[:5] == ["capture", "skeleton", "face_detector", "skin", "selector"]
     assert {"from": "skeleton", "to": "skin", "slot": "joints"} in d["edges"]
     assert {"from": "skin", "to": "selector", "slot": "skin"} in d["edges"]
     assert next(n for n in d["nodes"] if n["name"] == "skin")["off_loop"] is True

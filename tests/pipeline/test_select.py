@@ -60,7 +60,7 @@ def test_selector_counts_and_uses_skin_when_the_skeleton_is_wrong() -> None:
     assert (p.source, p.position_m, p.state) == ("skin", (0.3, 0.1, 1.2), "tracking")
     p = node.process(cfg, skin(1, 0.033), joints(stamp=0.033, left=(0.31, 0.1, 1.21)))
     assert p.source == "skeleton"
-    assert node.selected == {"skin": 1, "skeleton": 1}
+    assert node.selected == {"skin": 1, "skeleton": 1, "fused": 0}
 
 
 def test_stale_skeleton_counts_as_absent() -> None:
@@ -90,3 +90,47 @@ def test_error_and_wait_without_skin() -> None:
 def test_never_any_skin_is_waiting_from_the_start() -> None:
     p = SelectorNode().process(Config(), skin(0, 0.0, None, "no depth reading"), joints())
     assert p.state == "waiting" and p.position_m is None
+
+
+def test_fusion_window_rejects_an_outlier() -> None:
+    from pipeline.select import fuse
+
+    window = [(0.30, 0.1, 1.2), (0.31, 0.1, 1.21), (0.29, 0.11, 1.2), (0.30, 0.1, 1.45)]  # last: elbow
+    fused = fuse(window, 0.08)
+    assert fused is not None
+    assert np.allclose(fused, np.mean(window[:3], axis=0))
+    assert fuse([], 0.08) is None
+
+
+def test_fusion_selector_publishes_fused_and_can_be_switched() -> None:
+    cfg = apply_patch(Config(), {"selector": {"mode": "fusion", "fusion": {"window": 6, "outlier_m": 0.08}}})
+    node = SelectorNode()
+    for i in range(3):
+        p = node.process(cfg, skin(i, i / 30, (0.30 + 0.002 * i, 0.1, 1.2)),
+                         joints(stamp=i / 30, left=(0.305 + 0.001 * i, 0.1, 1.21)))
+    assert p.source == "fused"
+    p = node.process(cfg, skin(3, 0.1, (0.306, 0.1, 1.2)), joints(stamp=0.1, left=(0.30, 0.1, 1.45)))  # elbow
+    assert p.source == "fused"
+    assert p.position_m is not None and abs(p.position_m[2] - 1.205) < 0.01  # the elbow was rejected
+    p = node.process(Config(), skin(4, 4 / 30), joints(stamp=4 / 30, left=(0.30, 0.1, 1.45)))
+    assert p.source == "skin"  # back to prox at run time
+
+
+def test_frozen_skeleton_hand_counts_as_absent() -> None:
+    cfg = Config()
+    node = SelectorNode()
+    frozen = (0.35, 0.1, 1.25)  # 5 cm off, within the 10 cm switch distance, but repeated exactly
+    sources = [node.process(cfg, skin(i, i / 30), joints(stamp=i / 30, left=frozen)).source for i in range(5)]
+    assert sources[:2] == ["skeleton", "skeleton"]
+    assert sources[2:] == ["skin", "skin", "skin"]  # from the third identical frame on
+    moving = node.process(cfg, skin(5, 5 / 30), joints(stamp=5 / 30, left=(0.31, 0.1, 1.2)))
+    assert moving.source == "skeleton"
+
+
+def test_covariance_comes_with_the_pose() -> None:
+    cov = tuple(float(x) for x in (np.eye(3) * 1e-4).ravel())
+    res = SkinResult(0, 0.0, (0.3, 0.1, 1.2), covariance_m2=cov)
+    p = SelectorNode().process(Config(), res, None)
+    assert p.source == "skin" and p.covariance_m2 == cov
+    p = SelectorNode().process(Config(), res, joints(left=(0.3, 0.1, 1.21)))
+    assert p.source == "skeleton" and p.covariance_m2 is not None and p.covariance_m2[0] > 0

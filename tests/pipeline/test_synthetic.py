@@ -3,18 +3,20 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.config import JOINT_NAMES
-from pipeline.sources.synthetic import CAMERA_HEIGHT_M, HandoverScene, camera_pose
+from pipeline.sources.render import CAMERA_HEIGHT_M, camera_pose
+from pipeline.sources.scenes import SyntheticScene
 
 
 def test_same_seed_same_frames_other_seed_other_person() -> None:
-    a, b, c = HandoverScene("qvga", 3), HandoverScene("qvga", 3), HandoverScene("qvga", 4)
+    a, b = SyntheticScene("handover", "qvga", 3), SyntheticScene("handover", "qvga", 3)
+    c = SyntheticScene("handover", "qvga", 4)
     fa, fb, fc = a.render(10), b.render(10), c.render(10)
     assert np.array_equal(fa.rgb, fb.rgb) and np.array_equal(fa.depth_mm, fb.depth_mm)
     assert np.array_equal(fa.skeleton_m, fb.skeleton_m)
     assert not np.array_equal(fa.rgb, fc.rgb)
 
 
-def test_frame_format(scene_vga: HandoverScene) -> None:
+def test_frame_format(scene_vga: SyntheticScene) -> None:
     f = scene_vga.render(0)
     assert f.rgb.shape == (480, 640, 3) and f.rgb.dtype == np.uint8
     assert f.depth_mm.shape == (480, 640) and f.depth_mm.dtype == np.uint16
@@ -24,7 +26,7 @@ def test_frame_format(scene_vga: HandoverScene) -> None:
     assert f.skeleton_m is not None and f.skeleton_m.shape == (15, 3)
 
 
-def test_ground_truth_agrees_with_the_depth_image(scene_vga: HandoverScene) -> None:
+def test_ground_truth_agrees_with_the_depth_image(scene_vga: SyntheticScene) -> None:
     for i in (0, 75):
         f = scene_vga.render(i)
         x, y, z = f.hand_gt_m
@@ -36,7 +38,7 @@ def test_ground_truth_agrees_with_the_depth_image(scene_vga: HandoverScene) -> N
         assert 0.01 < z - surface < 0.05
 
 
-def test_hand_reaches_towards_the_robot_and_back(scene_vga: HandoverScene) -> None:
+def test_hand_reaches_towards_the_robot_and_back(scene_vga: SyntheticScene) -> None:
     robot = np.array([0.5, 0.46, 0.49])
     li = JOINT_NAMES.index("left_hand")
     d = [np.linalg.norm(scene_vga.joints_c(t)[li] - robot) for t in (0.5, 2.5, 3.0, 4.9)]

@@ -14,7 +14,7 @@ from websockets.sync.client import connect
 
 from tests.conftest import ServerProcess, ground_truth
 
-FIELDS = {"topic", "seq", "stamp", "frame_id", "position", "source", "state", "reason"}
+FIELDS = {"topic", "seq", "stamp", "frame_id", "position", "source", "state", "reason", "covariance"}
 
 
 def receive_for(url: str, seconds: float, until: Any = None) -> list[dict[str, Any]]:

@@ -5,7 +5,7 @@ import pytest
 
 from pipeline.config import Config, apply_patch
 from pipeline.skin.colour import skin_mask
-from pipeline.sources.synthetic import SKIN_TONES
+from pipeline.sources.scenes import SKIN_TONES
 
 # Light to dark skin, lit and in shade, against colours that must never pass.
 SKIN = np.clip(np.concatenate([SKIN_TONES, SKIN_TONES * 0.6]), 0, 255).astype(np.uint8)

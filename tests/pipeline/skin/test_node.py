@@ -9,7 +9,7 @@ from pipeline.config import Config, apply_patch
 from pipeline.messages import Frame
 from pipeline.skeleton import SkeletonNode
 from pipeline.skin.node import SkinNode, palm_centre
-from pipeline.sources.synthetic import HandoverScene
+from pipeline.sources.scenes import SyntheticScene
 
 
 def _run(cfg: Config, frame: Frame, with_skeleton: bool = True):
@@ -19,7 +19,7 @@ def _run(cfg: Config, frame: Frame, with_skeleton: bool = True):
 
 @pytest.mark.parametrize("space", ["ycbcr", "hsv", "normrg"])
 @pytest.mark.parametrize("index", [0, 45, 75, 110])
-def test_object_is_the_palm_centre_within_2cm(scene_vga: HandoverScene, space: str, index: int) -> None:
+def test_object_is_the_palm_centre_within_2cm(scene_vga: SyntheticScene, space: str, index: int) -> None:
     cfg = apply_patch(Config(), {"skin": {"color_space": space}})
     frame = scene_vga.render(index)
     res = _run(cfg, frame)
@@ -28,7 +28,7 @@ def test_object_is_the_palm_centre_within_2cm(scene_vga: HandoverScene, space: s
     assert res.face_removed_points > 0
 
 
-def test_qvga_works_too(scene_qvga: HandoverScene) -> None:
+def test_qvga_works_too(scene_qvga: SyntheticScene) -> None:
     frame = scene_qvga.render(75)
     res = _run(apply_patch(Config(), {"skin": {"stride": 1}}), frame)
     assert res.object_m is not None
@@ -54,7 +54,7 @@ def test_face_is_removed_even_when_it_is_nearest_the_robot(reach_frame: Frame) -
     assert right.object_m is not None and np.linalg.norm(np.array(right.object_m) - face) > 0.3
 
 
-def test_last_head_is_used_when_the_skeleton_is_lost(scene_vga: HandoverScene) -> None:
+def test_last_head_is_used_when_the_skeleton_is_lost(scene_vga: SyntheticScene) -> None:
     face = scene_vga.render(0).face_gt_m
     cfg = apply_patch(Config(), {"robot": {"position_m": [float(face[0]), float(face[1]), float(face[2]) - 0.3]}})
     node, skel = SkinNode(), SkeletonNode()

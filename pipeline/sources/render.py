@@ -1,0 +1,238 @@
+"""A small vectorised ray-caster for synthetic RGB-D frames, with a structured-light sensor model.
+
+Primitives (ellipsoids and boxes) are ray-cast only inside their projected bounding boxes, so a
+VGA frame of a person costs a few milliseconds. Each pixel also records which primitive it shows,
+so ground truth (is the hand visible?) comes from the very same render.
+
+Sensor model, like a Kinect: depth noise growing with the square of distance (Nguyen et al. 2012),
+millimetre quantisation, a 0.5-4.5 m range, shadow holes on the far side of depth edges, holes on
+very dark surfaces, and colour noise.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+CAMERA_HEIGHT_M = 1.74
+CAMERA_TILT_DEG = 20.0
+RANGE_M = (0.5, 4.5)
+WALL_Y_M = 4.0
+
+
+def intrinsics(resolution: str) -> tuple[np.ndarray, int, int]:
+    """Kinect-like pinhole intrinsics for 'vga' (640x480) or 'qvga' (320x240)."""
+    if resolution == "vga":
+        w, h, f = 640, 480, 525.0
+    elif resolution == "qvga":
+        w, h, f = 320, 240, 262.5
+    else:
+        raise ValueError(f"unknown resolution {resolution!r} (vga or qvga)")
+    K = np.array([[f, 0.0, (w - 1) / 2.0], [0.0, f, (h - 1) / 2.0], [0.0, 0.0, 1.0]])
+    return K, w, h
+
+
+def camera_pose(tilt_deg: float = CAMERA_TILT_DEG,
+                height_m: float = CAMERA_HEIGHT_M) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation (camera optical -> world) and camera centre; world: x right, y ahead, z up."""
+    th = math.radians(tilt_deg)
+    x_c = np.array([1.0, 0.0, 0.0])
+    y_c = np.array([0.0, -math.sin(th), -math.cos(th)])
+    z_c = np.array([0.0, math.cos(th), -math.sin(th)])
+    return np.stack([x_c, y_c, z_c], axis=1), np.array([0.0, 0.0, height_m])
+
+
+def frame_along(axis: np.ndarray, hint: np.ndarray | None = None) -> np.ndarray:
+    """A rotation whose third column is ``axis`` (unit) and whose first is near ``hint``."""
+    z = axis / np.linalg.norm(axis)
+    h = np.array([1.0, 0.0, 0.0]) if hint is None else hint
+    if abs(float(np.dot(h, z))) > 0.95:
+        h = np.array([0.0, 1.0, 0.0])
+    x = h - np.dot(h, z) * z
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    return np.stack([x, y, z], axis=1)
+
+
+# A texture maps local hit points (unit-shape coordinates, (M,3)) to RGB (M,3) before shading.
+Texture = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True, eq=False)
+class Prim:
+    """An ellipsoid (``box=False``: unit sphere in local coordinates) or a box (unit cube)."""
+
+    centre: np.ndarray  # world, metres
+    rot: np.ndarray  # local -> world
+    semi: np.ndarray  # semi-axes / half sizes, metres
+    colour: np.ndarray  # RGB 0-255
+    texture: Texture | None = None
+    box: bool = False
+    tag: str = ""  # e.g. "hand:0:left", "head:0": ground truth looks these up
+    meta: dict[str, float] = field(default_factory=dict)
+
+
+def ellipsoid(centre: np.ndarray, rot: np.ndarray, semi: np.ndarray, colour: np.ndarray, tag: str = "",
+              texture: Texture | None = None) -> Prim:
+    return Prim(np.asarray(centre, float), rot, np.asarray(semi, float), np.asarray(colour, float), texture,
+                False, tag)
+
+
+def limb(a: np.ndarray, b: np.ndarray, radius: float, colour: np.ndarray, tag: str = "") -> Prim:
+    length = float(np.linalg.norm(b - a))
+    return ellipsoid((a + b) / 2, frame_along(b - a), np.array([radius, radius, length / 2 + 0.2 * radius]), colour,
+                     tag)
+
+
+def box(centre: np.ndarray, half: np.ndarray, colour: np.ndarray, tag: str = "", rot: np.ndarray | None = None,
+        texture: Texture | None = None) -> Prim:
+    return Prim(np.asarray(centre, float), np.eye(3) if rot is None else rot, np.asarray(half, float),
+                np.asarray(colour, float), texture, True, tag)
+
+
+@dataclass
+class RenderResult:
+    z_m: np.ndarray  # (H,W) true depth, inf where nothing
+    rgb: np.ndarray  # (H,W,3) float, before sensor noise
+    ids: np.ndarray  # (H,W) int16 index into prims, -1 background
+
+
+class Renderer:
+    """Renders prims over a static room (floor, back wall) for one camera."""
+
+    N_NOISE = 4
+
+    def __init__(self, resolution: str, seed: int):
+        self.K, self.width, self.height = intrinsics(resolution)
+        self.R_wc, self.C = camera_pose()
+        u, v = np.meshgrid(np.arange(self.width, dtype=np.float64), np.arange(self.height, dtype=np.float64))
+        # Rays with z = 1 in the camera frame: a hit at ray parameter t has depth z = t.
+        self.rays = np.stack([(u - self.K[0, 2]) / self.K[0, 0], (v - self.K[1, 2]) / self.K[1, 1],
+                              np.ones_like(u)], axis=-1)
+        self._bg_z, self._bg_rgb = self._background()
+        rng = np.random.default_rng([seed, 7])
+        shape = (self.height, self.width)
+        self._depth_noise = rng.standard_normal((self.N_NOISE, *shape), dtype=np.float32)
+        self._colour_noise = rng.normal(0, 3.0, (self.N_NOISE, *shape, 3)).astype(np.float32)
+        self._dark_holes = rng.random((self.N_NOISE, *shape), dtype=np.float32) < 0.6
+
+    def to_camera(self, p_w: np.ndarray) -> np.ndarray:
+        return (np.asarray(p_w) - self.C) @ self.R_wc
+
+    def to_world(self, p_c: np.ndarray) -> np.ndarray:
+        return self.C + self.R_wc @ np.asarray(p_c, dtype=float)
+
+    def project(self, p_c: np.ndarray) -> tuple[float, float]:
+        return (float(self.K[0, 0] * p_c[0] / p_c[2] + self.K[0, 2]),
+                float(self.K[1, 1] * p_c[1] / p_c[2] + self.K[1, 2]))
+
+    def _background(self) -> tuple[np.ndarray, np.ndarray]:
+        d_w = self.rays @ self.R_wc.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_floor = np.where(d_w[..., 2] < 0, -self.C[2] / d_w[..., 2], np.inf)
+            t_wall = np.where(d_w[..., 1] > 0, (WALL_Y_M - self.C[1]) / d_w[..., 1], np.inf)
+        floor = t_floor < t_wall
+        z = np.minimum(t_floor, t_wall)
+        hit = self.C + d_w * z[..., None]
+        rgb = np.empty((*z.shape, 3))
+        checker = ((np.floor(hit[..., 0] / 0.5) + np.floor(hit[..., 1] / 0.5)) % 2)[..., None]
+        rgb[:] = np.where(floor[..., None], np.array([95.0, 98.0, 100.0]) + 20 * checker,
+                          np.array([150.0, 160.0, 178.0]) - 12 * (hit[..., 2:3] > 1.0))
+        return z, rgb.astype(np.float32)
+
+    def _bbox(self, centre_c: np.ndarray, radius: float) -> tuple[int, int, int, int] | None:
+        corners = centre_c + radius * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        if corners[:, 2].max() <= 0.05:
+            return None
+        z = np.maximum(corners[:, 2], 0.05)
+        u = self.K[0, 0] * corners[:, 0] / z + self.K[0, 2]
+        v = self.K[1, 1] * corners[:, 1] / z + self.K[1, 2]
+        u0, u1 = max(int(u.min()), 0), min(math.ceil(u.max()) + 1, self.width)
+        v0, v1 = max(int(v.min()), 0), min(math.ceil(v.max()) + 1, self.height)
+        if u0 >= u1 or v0 >= v1:
+            return None
+        return u0, v0, u1, v1
+
+    @staticmethod
+    def _shade(prim: Prim, local: np.ndarray, normal_c: np.ndarray) -> np.ndarray:
+        light = np.array([-0.25, -0.55, -1.0])
+        light /= np.linalg.norm(light)
+        lambert = np.clip(normal_c @ light, 0.0, 1.0)[:, None]
+        colour = (np.broadcast_to(prim.colour, local.shape).copy() if prim.texture is None
+                  else prim.texture(local, prim.colour))
+        return colour * (0.55 + 0.45 * lambert)
+
+    def _raycast(self, pid: int, prim: Prim, out: RenderResult) -> None:
+        c = self.R_wc.T @ (prim.centre - self.C)
+        rot_c = self.R_wc.T @ prim.rot
+        radius = float(np.linalg.norm(prim.semi)) if prim.box else float(prim.semi.max())
+        bb = self._bbox(c, radius)
+        if bb is None:
+            return
+        u0, v0, u1, v1 = bb
+        m = (rot_c / prim.semi).T  # camera offset -> unit-shape coordinates (S^-1 R^T)
+        d = self.rays[v0:v1, u0:u1] @ m.T
+        o = m @ (-c)
+        if prim.box:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t1 = (-1.0 - o) / d
+                t2 = (1.0 - o) / d
+            tmin = np.nanmax(np.minimum(t1, t2), axis=-1)
+            tmax = np.nanmin(np.maximum(t1, t2), axis=-1)
+            hit = (tmax >= tmin) & (tmin > 0)
+            t = np.where(hit, tmin, np.inf)
+        else:
+            a = np.einsum("ijk,ijk->ij", d, d)
+            b = 2.0 * (d @ o)
+            disc = b * b - 4.0 * a * (float(o @ o) - 1.0)
+            hit = disc > 0
+            t = np.full(a.shape, np.inf)
+            t[hit] = (-b[hit] - np.sqrt(disc[hit])) / (2.0 * a[hit])
+        zroi = out.z_m[v0:v1, u0:u1]
+        front = hit & (t > 0) & (t < zroi)
+        if not front.any():
+            return
+        tf = t[front]
+        local = o + tf[:, None] * d[front]
+        if prim.box:
+            axis = np.argmax(np.abs(local), axis=1)
+            n_local = np.zeros_like(local)
+            n_local[np.arange(local.shape[0]), axis] = np.sign(local[np.arange(local.shape[0]), axis])
+            normal = n_local @ rot_c.T
+        else:
+            normal = (local / prim.semi) @ rot_c.T
+            normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+        zroi[front] = tf
+        out.rgb[v0:v1, u0:u1][front] = self._shade(prim, local, normal)
+        out.ids[v0:v1, u0:u1][front] = pid
+
+    def render(self, prims: list[Prim]) -> RenderResult:
+        out = RenderResult(self._bg_z.copy(), self._bg_rgb.copy(), np.full(self._bg_z.shape, -1, np.int16))
+        for pid, prim in enumerate(prims):
+            self._raycast(pid, prim, out)
+        return out
+
+    def sensor(self, res: RenderResult, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """Apply the sensor model: (rgb uint8, depth uint16 mm) from a noiseless render."""
+        k = index % self.N_NOISE
+        zbuf = res.z_m
+        z = np.minimum(zbuf, 10.0).astype(np.float32)
+        sigma = np.float32(0.0019) * (z - np.float32(0.4)) ** 2 + np.float32(0.0012)
+        z += sigma * self._depth_noise[k]
+        valid = (z >= RANGE_M[0]) & (z <= RANGE_M[1])
+        # Shadow holes: the far side of a depth edge gets no reading (projector/camera baseline).
+        edge = np.zeros_like(valid)
+        edge[:, 1:] = (zbuf[:, 1:] - zbuf[:, :-1]) > 0.08
+        edge[:, 2:] |= edge[:, 1:-1]
+        # Very dark surfaces return too little infrared: many of their pixels have no reading.
+        rgb = res.rgb.astype(np.float32, copy=False)
+        dark = rgb.sum(axis=2) < np.float32(3 * 28.0)
+        holes = edge | (dark & self._dark_holes[k])
+        depth = (z * np.float32(1000.0) + np.float32(0.5)).astype(np.uint16)
+        depth[~valid | holes] = 0
+        colour = rgb + self._colour_noise[k]
+        np.clip(colour, 0, 255, out=colour)
+        return colour.astype(np.uint8), depth

@@ -1,0 +1,156 @@
+"""Each skin-branch mechanism on a scene where it matters."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from pipeline.config import Config, apply_patch
+from pipeline.messages import Frame
+from pipeline.recording import Recording
+from pipeline.skeleton import SkeletonNode
+from pipeline.skin.facedetect import FaceDetectorNode
+from pipeline.skin.node import SkinNode
+from pipeline.sources.scenes import SyntheticScene
+from pipeline.sources.synthetic import synth_recording
+
+
+def _robot_at_face(cfg: Config, frame: Frame) -> Config:
+    face = frame.face_gt_m
+    return apply_patch(cfg, {"robot": {"position_m": [float(face[0]), float(face[1]), float(face[2]) - 0.3]}})
+
+
+@pytest.mark.parametrize("with_skeleton", [True, False])
+def test_face_nearer_the_robot_than_the_hand_is_never_chosen(with_skeleton: bool) -> None:
+    scene = SyntheticScene("handover", "vga", 0)  # a light, near, frontal face: the detector sees it
+    cfg = apply_patch(Config(), {"face": {"detector": {"enabled": True, "every_n_frames": 1}}})
+    first = scene.render(0)
+    cfg = _robot_at_face(cfg, first)
+    skin, skel, det = SkinNode(), SkeletonNode(), FaceDetectorNode()
+    det.open()
+    for i in range(0, 60, 3):
+        frame = scene.render(i)
+        if not with_skeleton:
+            frame = dataclasses.replace(frame, skeleton_m=None)
+        joints = skel.process(cfg, frame)
+        res = skin.process(cfg, frame, joints, det.process(cfg, frame, joints))
+        if res.object_m is not None:
+            assert np.linalg.norm(np.array(res.object_m) - frame.face_gt_m) > 0.15, i
+    if not with_skeleton:
+        # Without the detector (and no skeleton ever), the face would have been taken.
+        off = apply_patch(cfg, {"face": {"detector": {"enabled": False}}})
+        bare = dataclasses.replace(scene.render(0), skeleton_m=None)
+        wrong = SkinNode().process(off, bare, SkeletonNode().process(off, bare))
+        assert wrong.object_m is not None and np.linalg.norm(np.array(wrong.object_m) - bare.face_gt_m) < 0.12
+
+
+def test_detector_finds_real_faces_and_gives_their_3d_centre() -> None:
+    scene = SyntheticScene("handover", "vga", 0)
+    cfg = apply_patch(Config(), {"face": {"detector": {"enabled": True, "every_n_frames": 1}}})
+    det = FaceDetectorNode()
+    det.open()
+    frame = scene.render(0)
+    boxes = det.process(cfg, frame, SkeletonNode().process(cfg, frame))
+    assert boxes is not None and len(boxes.boxes_px) >= 1
+    centre = boxes.centres_m[0]
+    assert centre is not None and np.linalg.norm(np.array(centre) - frame.face_gt_m) < 0.08
+    assert det.process(apply_patch(cfg, {"face": {"detector": {"every_n_frames": 2}}}),
+                       scene.render(1), None) is None  # not a due frame
+
+
+def test_face_removal_drops_points_behind_the_face() -> None:
+    frame = SyntheticScene("two_people", "vga", 0).render(0)
+    cfg = Config()
+    joints = SkeletonNode().process(cfg, frame)
+    kept = SkinNode().process(cfg, frame, joints)
+    other_head = frame.faces_gt_m[1]
+    assert all(np.linalg.norm(np.array(c.position_m) - other_head) > 0.3 for c in kept.clusters)
+    no_cut = SkinNode().process(apply_patch(cfg, {"face": {"drop_behind": False}}), frame, joints)
+    assert len(no_cut.clusters) > len(kept.clusters)  # the second person's face and hands come back
+
+
+def _score(rec: Recording, cfg: Config) -> tuple[int, float]:
+    node, skel = SkinNode(), SkeletonNode()
+    misses, errs = 0, []
+    for i in range(len(rec)):
+        f = rec.frame(i)
+        res = node.process(cfg, f, skel.process(cfg, f))
+        if res.object_m is None:
+            misses += 1
+        else:
+            errs.append(float(np.linalg.norm(np.array(res.object_m) - f.hand_gt_m)))
+    return misses, float(np.median(errs))
+
+
+def test_adaptive_thresholds_follow_a_drift_that_breaks_fixed_ones() -> None:
+    rec = synth_recording("lighting_drift", frames=150, seed=0)  # light skin, cool light at 3 s
+    fixed_miss, _ = _score(rec, Config())
+    adaptive = apply_patch(Config(), {"skin": {"adaptive": {"enabled": True}}})
+    ada_miss, ada_err = _score(rec, adaptive)
+    assert fixed_miss >= 10  # fixed thresholds lose the hand in the cool light
+    assert ada_miss == 0 and ada_err < 0.015
+
+
+def test_tuned_thresholds_stay_within_the_hard_limits() -> None:
+    rec = synth_recording("lighting_drift", frames=100, seed=0)
+    cfg = apply_patch(Config(), {"skin": {"adaptive": {"enabled": True, "rate": 1.0, "gate": 0.5}}})
+    node, skel = SkinNode(), SkeletonNode()
+    lim = cfg.skin.adaptive.limits.ycbcr
+    for i in range(len(rec)):
+        f = rec.frame(i)
+        node.process(cfg, f, skel.process(cfg, f))
+        snap = node.tuner.snapshot()["ycbcr"]
+        for ch in ("y", "cr", "cb"):
+            lo, hi = getattr(lim, ch)
+            assert lo <= snap[ch][0] <= snap[ch][1] <= hi
+
+
+def test_search_region_shrinks_the_work_and_recovers_after_a_loss() -> None:
+    rec = synth_recording("hand_leaves", frames=190, seed=0)
+    cfg = Config()
+    node, skel = SkinNode(), SkeletonNode()
+    full = rec.rgb.shape[1] * rec.rgb.shape[2]
+    searched, found, roi_used = [], [], []
+    for i in range(len(rec)):
+        f = rec.frame(i)
+        res = node.process(cfg, f, skel.process(cfg, f))
+        searched.append(res.searched_px)
+        found.append(res.object_m is not None)
+        roi_used.append(res.roi_px is not None)
+    gone = np.isnan(rec.hand_gt[:, 0])
+    assert gone.any() and not gone[:30].any()
+    tracked = [s for s, r in zip(searched[5:40], roi_used[5:40], strict=True) if r]
+    assert tracked and np.mean(tracked) < 0.5 * full  # the region is a fraction of the frame
+    first_gone = int(np.argmax(gone))
+    back = first_gone + int(np.argmax(~gone[first_gone:]))
+    assert not any(found[first_gone + 15:back])  # lost: nothing invented
+    assert all(found[back + 5:back + 20])  # found again by the full-frame fallback
+    assert any(roi_used[back + 5:back + 20])  # and tracked in a region again
+
+
+def test_kalman_gives_a_filtered_estimate_with_covariance() -> None:
+    rec = synth_recording("handover", frames=40, seed=1)
+    node, skel = SkinNode(), SkeletonNode()
+    cfg = Config()
+    for i in range(len(rec)):
+        f = rec.frame(i)
+        res = node.process(cfg, f, skel.process(cfg, f))
+    assert res.filtered_m is not None and res.covariance_m2 is not None
+    cov = np.array(res.covariance_m2).reshape(3, 3)
+    assert np.allclose(cov, cov.T) and np.all(np.linalg.eigvalsh(cov) > 0)
+    assert np.linalg.norm(np.array(res.filtered_m) - rec.hand_gt[-1]) < 0.03
+
+
+@pytest.mark.parametrize("space", ["combined"])
+def test_combined_space_needs_every_space_to_agree(space: str) -> None:
+    from pipeline.skin.colour import skin_mask
+
+    px = np.array([[224, 172, 140], [200, 120, 120]], dtype=np.uint8)
+    cfg = apply_patch(Config(), {"skin": {"color_space": space}}).skin
+    each = {sp: skin_mask(px, sp, cfg) for sp in ("ycbcr", "hsv", "normrg")}
+    both = skin_mask(px, space, cfg)
+    assert both.tolist() == np.logical_and.reduce(list(each.values())).tolist()
+    only_two = apply_patch(Config(), {"skin": {"color_space": "combined", "combined": ["ycbcr", "hsv"]}}).skin
+    assert skin_mask(px, "combined", only_two).tolist() == (each["ycbcr"] & each["hsv"]).tolist()
