@@ -215,6 +215,7 @@ class SourceStage(Stage):
         self._last_seq = -1
         self._pending: Source | None = None
         self._failures_at_emit = 0
+        self._emit_t = 0.0
 
     def replace(self, source: Source) -> None:
         """Swap in a new source before the next read (config change); the old one is closed."""
@@ -229,6 +230,7 @@ class SourceStage(Stage):
         while True:
             value = self.done.value
             if value is not None and getattr(value, "seq", -1) >= self._last_seq:
+                self.graph.frame_times_s.append(time.perf_counter() - self._emit_t)
                 return
             if self.graph.failures != self._failures_at_emit:
                 return  # a node failed on this frame: it will never leave the graph
@@ -263,6 +265,7 @@ class SourceStage(Stage):
         self.stats.set_state("ok")
         self._last_seq = frame.seq
         self._failures_at_emit = self.graph.failures
+        self._emit_t = time.perf_counter()
         self.out.put(frame)
 
 
@@ -377,6 +380,7 @@ class Graph:
         self._tasks: list[asyncio.Task[None]] = []
         self._failure_hooks: list[Callable[[str], None]] = []
         self.failures = 0
+        self.frame_times_s: list[float] = []  # lockstep: time each frame spent in the graph
         self.started_at: float | None = None
 
     def slot(self, name: str) -> Slot[Any]:

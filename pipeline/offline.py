@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import asyncio
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,23 +17,29 @@ from pipeline.recording import Recording, load_recording
 from pipeline.sources.replay import ReplaySource
 
 
-async def track_async(recording: Recording, config: Config,
-                      progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
-    """Run every frame of ``recording`` through the graph; one ``/hand_followed`` message each.
+@dataclass
+class OfflineRun:
+    """Per topic, the message of each frame (None where none came); time per frame; counts."""
 
-    A frame that no message came out for (a node failed on it) gets a message with state
-    ``waiting`` and the reason, so the output always has exactly one line per input frame.
-    """
+    messages: dict[str, list[dict[str, Any] | None]]
+    frame_times_s: list[float]
+    selected: dict[str, int]
+
+
+async def run_offline(recording: Recording, config: Config, topics: Sequence[str] = ("/hand_followed",),
+                      progress: Callable[[int, int], None] | None = None) -> OfflineRun:
+    """Run every frame of ``recording`` through the graph in lockstep; collect ``topics``."""
     bus = Bus()
-    sub = bus.subscribe(frozenset({"/hand_followed"}), maxsize=None)
+    sub = bus.subscribe(frozenset(topics), maxsize=None)
     graph = build_graph(config, source=ReplaySource(recording, realtime=False, loop=False), bus=bus,
                         lockstep=True)
     n = len(recording)
-    by_seq: dict[int, dict[str, Any]] = {}
+    by_topic: dict[str, dict[int, dict[str, Any]]] = {t: {} for t in topics}
+
     def drain() -> None:
         while (text := sub.get_nowait()) is not None:
             msg = json.loads(text)
-            by_seq.setdefault(msg["seq"], msg)
+            by_topic[msg["topic"]].setdefault(msg["seq"], msg)
 
     async with graph:
         # The source emits a frame only after the previous one was published (or failed), so at
@@ -42,14 +49,24 @@ async def track_async(recording: Recording, config: Config,
             await asyncio.wait({eos}, timeout=0.25)
             drain()
             if progress is not None:
-                progress(len(by_seq), n)
+                progress(len(by_topic[topics[0]]), n)
     drain()
+    return OfflineRun({t: [by_topic[t].get(i) for i in range(n)] for t in topics}, list(graph.frame_times_s),
+                      dict(graph.selector.selected))
+
+
+async def track_async(recording: Recording, config: Config,
+                      progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """One ``/hand_followed`` message per frame of ``recording``.
+
+    A frame that no message came out for (a node failed on it) gets a message with state
+    ``waiting`` and the reason, so the output always has exactly one line per input frame.
+    """
+    run = await run_offline(recording, config, ("/hand_followed",), progress)
     fid = config.camera.frame_id
-    out = []
-    for i in range(n):
-        out.append(by_seq.get(i) or message("/hand_followed", i, float(recording.stamp[i]), fid, None, None,
-                                            "waiting", "frame not processed (a node failed on it)"))
-    return out
+    return [m or message("/hand_followed", i, float(recording.stamp[i]), fid, None, None, "waiting",
+                         "frame not processed (a node failed on it)")
+            for i, m in enumerate(run.messages["/hand_followed"])]
 
 
 def track(path: str | Path, out: str | Path, config: Config,

@@ -1,4 +1,4 @@
-"""``handtrack``: serve | track | synth."""
+"""``handtrack``: serve | track | synth | eval."""
 
 from __future__ import annotations
 
@@ -70,6 +70,60 @@ def cmd_synth(args: argparse.Namespace) -> int:
     return 0
 
 
+class Progress:
+    """A one-line progress bar on a terminal; plain lines otherwise (CI logs)."""
+
+    def __init__(self, total: int, stream: object = sys.stderr):
+        self.total = max(total, 1)
+        self.stream = stream
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+        self.t0 = time.perf_counter()
+
+    def __call__(self, text: str) -> None:
+        done = int(text.split("/", 1)[0]) if text[:1].isdigit() else 0
+        frac = min(done / self.total, 1.0)
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        line = f"[{bar}] {100 * frac:3.0f}% {time.perf_counter() - self.t0:5.0f} s  {text.split(' ', 1)[-1]}"
+        if self.tty:
+            print(f"\r{line[:110]:<110}", end="", file=self.stream, flush=True)  # type: ignore[arg-type]
+        else:
+            print(line, file=self.stream, flush=True)  # type: ignore[arg-type]
+
+    def close(self) -> None:
+        if self.tty:
+            print(file=self.stream)  # type: ignore[arg-type]
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from pipeline.evaluate import run_eval, table
+
+    cfg = _load(args.config)
+    n = len(SCENARIOS) if args.scenarios == "all" else len([s for s in args.scenarios.split(",") if s.strip()])
+    bar = Progress(n * args.seeds)
+    try:
+        rows = run_eval(args.scenarios, args.frames, args.seeds, cfg, Path(args.report) if args.report else None,
+                        progress=bar)
+    except ValueError as exc:
+        bar.close()
+        print(f"handtrack: error: {exc}", file=sys.stderr)
+        return 2
+    bar.close()
+    print(table(rows))
+    missed = [r for r in rows if not r.met]
+    if args.report:
+        print(f"\nreport: {args.report}/report.md, report.json and one PNG per scenario", file=sys.stderr)
+    print(f"targets: {len(rows) - len(missed)}/{len(rows)} rows met" +
+          (": missed " + ", ".join(f"{r.scenario}/{r.selector}" for r in missed) if missed else ""), file=sys.stderr)
+    return 0
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError("must be at least 1")
+    return value
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="handtrack", description="Real-time 3D hand tracking for robot hand-over.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -89,12 +143,20 @@ def parser() -> argparse.ArgumentParser:
 
     y = sub.add_parser("synth", help="write a synthetic recording with ground truth")
     y.add_argument("--scenario", default="handover", choices=list(SCENARIOS))
-    y.add_argument("--frames", type=int, default=150)
+    y.add_argument("--frames", type=_positive, default=150)
     y.add_argument("--seed", type=int, default=0)
     y.add_argument("--resolution", default="vga", choices=["vga", "qvga"])
     y.add_argument("--out", required=True, help="output .npz")
     y.add_argument("--config", help="config file (robot position, frame rate)")
     y.set_defaults(fn=cmd_synth)
+
+    e = sub.add_parser("eval", help="score the graph on the synthetic scenarios against ground truth")
+    e.add_argument("--scenarios", default="all", help="all, or a comma-separated list")
+    e.add_argument("--frames", type=_positive, default=300, help="frames per scenario and seed")
+    e.add_argument("--seeds", type=_positive, default=3, help="seeds 0..K-1 per scenario")
+    e.add_argument("--config", help="config file")
+    e.add_argument("--report", help="directory for report.json, report.md and the plots")
+    e.set_defaults(fn=cmd_eval)
     return p
 
 

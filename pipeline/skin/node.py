@@ -18,7 +18,9 @@ from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.track import HandTrack, search_region
 
 HEAD = JOINT_NAMES.index("head")
+HANDS = (JOINT_NAMES.index("left_hand"), JOINT_NAMES.index("right_hand"))
 FACE_BOX_GROW = 0.15
+NEARER_HINT_M = 0.05
 
 
 def palm_centre(surface_m: np.ndarray, offset_m: float) -> np.ndarray:
@@ -92,6 +94,21 @@ class SkinNode:
             return None
         head, stamp = self._last_head
         return head if abs(frame.stamp_s - stamp) <= cfg.face.head_max_age_s else None
+
+    @staticmethod
+    def _skeleton_hand_nearer(cfg: Config, frame: Frame, joints: Joints | None, predicted: np.ndarray) -> bool:
+        """Does the skeleton put a hand nearer the robot than the tracked one? Then the whole frame
+        is searched: the hand nearest the robot may have changed (the region would miss it)."""
+        if joints is None or abs(frame.stamp_s - joints.stamp_s) > cfg.selector.skeleton_max_age_s:
+            return False
+        robot = np.asarray(cfg.robot.position_m)
+        tracked = float(np.linalg.norm(predicted - robot))
+        for j in HANDS:
+            h = joints.get(j)
+            if h is not None and np.linalg.norm(np.asarray(h) - predicted) > cfg.track.roi_margin_m and (
+                    float(np.linalg.norm(np.asarray(h) - robot)) < tracked - NEARER_HINT_M):
+                return True
+        return False
 
     # -- one search ---------------------------------------------------------------------------
 
@@ -180,7 +197,8 @@ class SkinNode:
         if not tc.kalman:
             self.track.reset()
         roi = None
-        if pred is not None and tc.roi and self._since_full + 1 < tc.full_frame_every:
+        if (pred is not None and tc.roi and self._since_full + 1 < tc.full_frame_every
+                and not self._skeleton_hand_nearer(cfg, frame, joints, pred[0])):
             roi = search_region(pred[0], pred[1], frame.K, frame.shape, tc)
         s = self._search(cfg, frame, head, faces, roi)
         searched = s.result.searched_px
