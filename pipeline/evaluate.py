@@ -192,7 +192,8 @@ def evaluate(scenarios: Sequence[str], frames: int, seeds: int, config: Config,
                 for k, v in s.items():
                     selected[k] = selected.get(k, 0) + v
             row = Row(
-                scenario=name, selector=sel, frames=frames, seeds=seeds, **stats,
+                scenario=name, selector=sel, frames=frames, seeds=seeds, median_cm=stats["median_cm"],
+                p95_cm=stats["p95_cm"], availability_pct=stats["availability_pct"], false_pct=stats["false_pct"],
                 face_confusions=face_confusions(est, gt, faces),
                 skin=error_stats(np.concatenate(a["skin"]), gt),
                 skeleton=error_stats(np.concatenate(a["skel"]), gt),

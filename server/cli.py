@@ -7,6 +7,7 @@ import logging
 import sys
 import time
 from pathlib import Path
+from typing import TextIO
 
 from pipeline.config import Config, ConfigError, load_config
 from pipeline.recording import RecordingError
@@ -73,7 +74,7 @@ def cmd_synth(args: argparse.Namespace) -> int:
 class Progress:
     """A one-line progress bar on a terminal; plain lines otherwise (CI logs)."""
 
-    def __init__(self, total: int, stream: object = sys.stderr):
+    def __init__(self, total: int, stream: TextIO = sys.stderr):
         self.total = max(total, 1)
         self.stream = stream
         self.tty = bool(getattr(stream, "isatty", lambda: False)())
@@ -85,13 +86,13 @@ class Progress:
         bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
         line = f"[{bar}] {100 * frac:3.0f}% {time.perf_counter() - self.t0:5.0f} s  {text.split(' ', 1)[-1]}"
         if self.tty:
-            print(f"\r{line[:110]:<110}", end="", file=self.stream, flush=True)  # type: ignore[arg-type]
+            print(f"\r{line[:110]:<110}", end="", file=self.stream, flush=True)
         else:
-            print(line, file=self.stream, flush=True)  # type: ignore[arg-type]
+            print(line, file=self.stream, flush=True)
 
     def close(self) -> None:
         if self.tty:
-            print(file=self.stream)  # type: ignore[arg-type]
+            print(file=self.stream)
 
 
 def cmd_eval(args: argparse.Namespace) -> int:

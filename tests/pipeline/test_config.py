@@ -3,7 +3,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
 import yaml
 
 from pipeline.config import Config, ConfigError, apply_patch, config_keys, deep_merge, load_config
