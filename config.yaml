@@ -25,6 +25,7 @@ robot:
 skin:
   color_space: ycbcr        # ycbcr | hsv | normrg | combined (skin where all of `combined` agree)
   combined: [ycbcr, hsv, normrg]
+  depth_first: true         # depth segmentation before colour (false: colour every pixel first, slow)
   stride: 2                 # sample every n-th pixel (at 640 px width; scaled with the width)
   depth:                    # depth segmentation, done first: only this band is colour-tested
     near_m: 0.5
@@ -58,7 +59,7 @@ skin:
         r: [0.30, 0.75]
         g: [0.18, 0.40]
   cluster:                  # Euclidean clustering (kd-tree on a voxel-downsampled cloud)
-    voxel_m: 0.01
+    voxel_m: 0.015
     tolerance_m: 0.03
     min_points: 30          # cluster sizes count sampled points (see stride)
     max_points: 50000

@@ -127,7 +127,8 @@ class AdaptiveConfig(_Model):
 
 
 class ClusterConfig(_Model):
-    voxel_m: float = Field(0.01, gt=0.0, le=0.1, description="voxel size of the downsampled cloud")
+    voxel_m: float = Field(0.015, gt=0.0, le=0.1, description="voxel size of the downsampled cloud (half the "
+                           "tolerance keeps the kd-tree small without merging separate blobs)")
     tolerance_m: float = Field(0.03, gt=0.0, le=0.5, description="Euclidean cluster tolerance")
     min_points: int = Field(30, ge=1, le=10_000_000, description="smallest cluster kept (sampled points)")
     max_points: int = Field(50_000, ge=1, le=10_000_000, description="largest cluster kept (sampled points)")
@@ -149,6 +150,8 @@ class SkinConfig(_Model):
         "ycbcr", description="skin colour space; combined: skin where every space in `combined` agrees")
     combined: tuple[ColourSpace, ...] = Field(("ycbcr", "hsv", "normrg"), min_length=1,
                                               description="spaces that must agree for color_space=combined")
+    depth_first: bool = Field(True, description="depth segmentation before the colour test (false: the "
+                              "original's slow path, colour on every pixel first; for benchmarks)")
     stride: int = Field(2, ge=1, le=8, description="pixel sampling step at 640 px width, scaled to the frame "
                         "width so that point counts do not depend on resolution (1 = every pixel)")
     depth: DepthConfig = DepthConfig()

@@ -321,8 +321,13 @@ class MapStage(Stage):
             self.stats.skipped += version - self._seen - 1
         self._seen = version
         self._failures_seen = self.graph.failures
-        sides = await self._side_values(getattr(item, "seq", 0))
         cfg = self.graph.config
+        wants = getattr(self.node, "wants", None)
+        if wants is not None and not wants(cfg, item):
+            if self.stats.state == "starting":
+                self.stats.set_state("ok")
+            return  # e.g. a detector's off frame: no thread hop for nothing
+        sides = await self._side_values(getattr(item, "seq", 0))
         t0 = time.perf_counter()
         result = await self._call(self.node.process, cfg, item, *sides)
         self.stats.record(time.perf_counter() - t0)

@@ -35,7 +35,7 @@ def make_source(cfg: Config) -> Source:
     """The live source named by ``source.kind``."""
     sc = cfg.source
     if sc.kind == "synthetic":
-        return SyntheticSource(sc.scenario, sc.resolution, sc.seed, sc.fps, cfg.robot.position_m)
+        return SyntheticSource(sc.scenario, sc.resolution, sc.seed, sc.fps, cfg.robot.position_m, process=True)
     if sc.kind == "replay":
         assert sc.path is not None
         return ReplaySource(sc.path, realtime=sc.realtime, loop=sc.loop)

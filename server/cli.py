@@ -1,4 +1,4 @@
-"""``handtrack``: serve | track | synth | eval."""
+"""``handtrack``: serve | track | synth | eval | bench."""
 
 from __future__ import annotations
 
@@ -26,6 +26,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from server.app import create_app
 
     cfg = _load(args.config)
+    # Frames are produced and processed in threads that share the GIL: with Python's default 5 ms
+    # switch interval a frame could wait that long for its turn. 0.5 ms keeps latency low.
+    sys.setswitchinterval(0.0005)
     host = args.host or cfg.server.host
     port = cfg.server.port if args.port is None else args.port
     app = create_app(cfg)
@@ -118,6 +121,22 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from pipeline.bench import report, run_bench, write
+    from server.latency import measure_latency
+
+    def progress(text: str) -> None:
+        print(f"bench: {text}", file=sys.stderr, flush=True)
+
+    latency = None if args.no_latency else (lambda: measure_latency(seconds=args.latency_seconds))
+    result = run_bench(args.frames, progress=progress, latency=latency)
+    text = report(result)
+    print(text)
+    write(result, Path(args.out))
+    print(f"bench: wrote {args.out}", file=sys.stderr)
+    return 0
+
+
 def _positive(text: str) -> int:
     value = int(text)
     if value < 1:
@@ -158,6 +177,13 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--config", help="config file")
     e.add_argument("--report", help="directory for report.json, report.md and the plots")
     e.set_defaults(fn=cmd_eval)
+
+    b = sub.add_parser("bench", help="time every node and the whole graph against a floor and a baseline")
+    b.add_argument("--frames", type=_positive, default=90, help="recorded synthetic frames per case")
+    b.add_argument("--out", default="bench.json", help="where to write the results (JSON)")
+    b.add_argument("--no-latency", action="store_true", help="skip the capture-to-client latency run")
+    b.add_argument("--latency-seconds", type=float, default=5.0, help="seconds per client count")
+    b.set_defaults(fn=cmd_bench)
     return p
 
 

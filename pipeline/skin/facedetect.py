@@ -52,6 +52,10 @@ class FaceDetectorNode:
         self._cascade: cv2.CascadeClassifier | None = None
         self._last_centre: np.ndarray | None = None
 
+    def wants(self, cfg: Config, frame: Frame) -> bool:
+        """Checked on the event loop before dispatch: only due frames reach ``process``."""
+        return due(cfg, frame.seq)
+
     def open(self) -> None:
         path = cv2.data.haarcascades + CASCADE  # type: ignore[attr-defined]
         cascade = cv2.CascadeClassifier(path)

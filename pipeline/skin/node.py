@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.config import JOINT_NAMES, Config
+from pipeline.config import JOINT_NAMES, Config, SkinConfig
 from pipeline.messages import Cluster, Frame, Joints, SkinResult, Vec3, vec3
 from pipeline.skin.adaptive import ThresholdTuner
 from pipeline.skin.clusters import euclidean_clusters
@@ -110,6 +110,20 @@ class SkinNode:
                 return True
         return False
 
+    def _colour_first(self, frame: Frame, sc: SkinConfig, stride: int,
+                      roi: tuple[int, int, int, int] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The original's order: the colour test on every sampled pixel, then the depth band."""
+        h, w = frame.shape
+        u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
+        vv, uu = np.mgrid[-(-v0 // stride) * stride:v1:stride, -(-u0 // stride) * stride:u1:stride]
+        uu, vv = uu.ravel(), vv.ravel()
+        colour_ok = skin_mask(frame.rgb[vv, uu], sc.color_space, sc, self.tuner.ranges(sc))
+        uu, vv = uu[colour_ok], vv[colour_ok]
+        d = frame.depth_mm[vv, uu]
+        band = (d > 0) & (d >= sc.depth.near_m * 1000) & (d <= sc.depth.far_m * 1000)
+        # Already skin: the caller's colour test passes them all again (the slow path pays twice).
+        return uu[band], vv[band], d[band].astype(np.float32) * np.float32(0.001)
+
     # -- one search ---------------------------------------------------------------------------
 
     def _search(self, cfg: Config, frame: Frame, head: Vec3 | None, faces: FaceBoxes | None,
@@ -126,7 +140,10 @@ class SkinNode:
                                       face_removed_points=face_removed_points, removed_clusters=removed_clusters),
                            cand)
 
-        u, v, z = depth_candidates(frame.depth_mm, sc.depth.near_m, sc.depth.far_m, stride, roi)
+        if sc.depth_first:
+            u, v, z = depth_candidates(frame.depth_mm, sc.depth.near_m, sc.depth.far_m, stride, roi)
+        else:
+            u, v, z = self._colour_first(frame, sc, stride, roi)
         cand: tuple[np.ndarray, np.ndarray, np.ndarray] | None = (u, v, z)
         n_depth = int(z.size)
         if n_depth == 0:

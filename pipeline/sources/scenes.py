@@ -13,6 +13,7 @@ not visible), and ``faces_gt``, every person's head centre.
 from __future__ import annotations
 
 import math
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -526,7 +527,7 @@ class SyntheticScene:
                    else np.full(3, np.nan))
         face_gt = joints_c[J["head"]] if seen.get("head:0", 0) >= self._min_px else np.full(3, np.nan)
         heads = [joints_c[J["head"]]] + [self.renderer.to_camera(h) for h in self.scenario.other_heads(t)]
-        rng = np.random.default_rng([self.seed, index, 1])
+        rng = np.random.default_rng([self.seed, index, zlib.crc32(self.name.encode())])
         skeleton = self.scenario.tracker(t, joints_c, rng).astype(np.float32)
         return Frame(
             seq=index,
