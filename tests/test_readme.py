@@ -1,17 +1,23 @@
-"""The README stays true: its configuration reference is the model's, and the commands exist."""
+"""The README stays true: its generated blocks match the model and the committed results."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from pipeline.config import reference_table
+import pytest
+
+from pipeline.readme import blocks
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_config_reference_is_generated_from_the_model() -> None:
+@pytest.mark.parametrize("name", ["config-reference", "eval-results", "bench-results"])
+def test_generated_block_is_current(name: str) -> None:
     readme = (ROOT / "README.md").read_text()
-    assert reference_table() in readme, "run: .venv/bin/python scripts/update_readme.py"
+    made = blocks(ROOT)
+    assert name in made, f"docs/ lacks the results for {name}"
+    assert f"<!-- {name}:start -->\n{made[name]}\n<!-- {name}:end -->" in readme, (
+        "run: .venv/bin/python scripts/update_readme.py")
 
 
 def test_ci_runs_the_readme_test_command() -> None:
