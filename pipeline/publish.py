@@ -15,7 +15,7 @@ from pipeline.config import JOINT_NAMES, Config
 from pipeline.messages import HandPose, Joints, SkinResult, Vec3
 
 JOINT_TOPICS = tuple(f"/{n}" for n in JOINT_NAMES)
-TOPICS = ("/hand_followed", "/object", *JOINT_TOPICS)
+TOPICS = ("/hand_followed", "/object", "/skeleton_hand", *JOINT_TOPICS)
 
 
 def position(p: Vec3 | None) -> dict[str, float] | None:
@@ -52,8 +52,9 @@ def joint_messages(joints: Joints, frame_id: str) -> list[dict[str, Any]]:
 
 
 class HandPublisher:
-    """Consumes ``HandPose``; publishes ``/hand_followed`` and passes the pose on (its output marks
-    the frame as done, for lockstep). Runs on the event loop: it only formats dicts."""
+    """Consumes ``HandPose``; publishes ``/hand_followed`` and ``/skeleton_hand`` and passes the pose
+    on (its output marks the frame as done, for lockstep). Runs on the event loop: it only formats
+    dicts."""
 
     name = "publish_hand"
     waiting_reason = None
@@ -68,7 +69,13 @@ class HandPublisher:
         pass
 
     def process(self, cfg: Config, pose: HandPose) -> HandPose:
-        self.bus.publish("/hand_followed", pose_message(pose, cfg.camera.frame_id))
+        fid = cfg.camera.frame_id
+        self.bus.publish("/hand_followed", pose_message(pose, fid))
+        # The skeleton hand the selector compared with (nearest the robot, or the configured side).
+        skel = pose.skeleton_m
+        self.bus.publish("/skeleton_hand", message(
+            "/skeleton_hand", pose.seq, pose.stamp_s, fid, skel, "skeleton", "tracking" if skel else "waiting",
+            None if skel else "no skeleton hand"))
         return pose
 
 

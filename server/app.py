@@ -17,6 +17,7 @@ from pipeline.graph import TrackingGraph, build_graph
 from server.routes import config as config_routes
 from server.routes import health as health_routes
 from server.routes import stream as stream_routes
+from server.routes import view as view_routes
 
 log = logging.getLogger("handtrack.server")
 
@@ -48,6 +49,7 @@ def create_app(config: Config, graph: TrackingGraph | None = None) -> FastAPI:
     app.include_router(config_routes.router)
     app.include_router(health_routes.router)
     app.include_router(stream_routes.router)
+    app.include_router(view_routes.router)
     static = web_dir()
     app.mount("/static", StaticFiles(directory=static), name="static")
 

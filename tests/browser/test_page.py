@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
-from playwright.sync_api import Browser, expect, sync_playwright
+from playwright.sync_api import Browser, Page, expect, sync_playwright
 
 from tests.conftest import ARTIFACTS, ServerProcess
 
@@ -24,25 +26,81 @@ def browser() -> Iterator[Browser]:
         b.close()
 
 
-def test_page_shows_tracking_live_pose_and_nodes(server: ServerProcess, browser: Browser) -> None:
-    page = browser.new_page(viewport={"width": 1280, "height": 800})
+@pytest.fixture
+def page(browser: Browser) -> Iterator[Page]:
+    pg = browser.new_page(viewport={"width": 1280, "height": 800})
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    yield pg
+    pg.close()
+    assert not errors, errors
+
+
+def field(page: Page, path: str, index: int | None = None):  # noqa: ANN201
+    name = path if index is None else f"{path}.{index}"
+    return page.locator(f'#config [name="{name}"]')
+
+
+def test_page_shows_tracking_live_view_overlays_and_nodes(server: ServerProcess, page: Page) -> None:
     page.goto(server.base + "/")
     expect(page.locator("#badge")).to_have_attribute("data-state", "tracking", timeout=10_000)
     expect(page.locator("#conn")).to_have_text("live", timeout=5_000)
     first = page.locator("#pseq").inner_text()
     expect(page.locator("#pseq")).not_to_have_text(first, timeout=3_000)  # the pose updates
     assert page.locator("#pz").inner_text() != "–"
+    wrap = page.locator("#view-wrap")
+    expect(wrap).not_to_have_attribute("data-seq", "-1", timeout=5_000)
+    seq = wrap.get_attribute("data-seq")
+    expect(wrap).not_to_have_attribute("data-seq", seq or "", timeout=3_000)  # the image updates
+    assert int(wrap.get_attribute("data-clusters") or 0) >= 1  # skin clusters drawn
+    assert int(wrap.get_attribute("data-joints") or 0) == 15  # the skeleton drawn
+    # The canvas really holds an image: not one flat colour.
+    spread = page.evaluate("""() => { const c = document.getElementById('view');
+        const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+        let lo = 255, hi = 0; for (let i = 0; i < d.length; i += 4) { lo = Math.min(lo, d[i]); hi = Math.max(hi, d[i]); }
+        return hi - lo; }""")
+    assert spread > 100
     expect(page.locator("#nodes tbody tr")).to_have_count(len(server.get("/api/health").json()["nodes"]))
+    page.locator('#toggles input[data-ov="mask"]').uncheck()  # overlays toggle
+    time.sleep(1.5)  # let the 30 s plots gather some points for the screenshot
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "status-page.png"), full_page=True)
-    page.close()
+
+
+def test_threshold_change_round_trips(server: ServerProcess, page: Page) -> None:
+    original = server.get("/api/config").json()
+    page.goto(server.base + "/")
+    cr_lo = field(page, "skin.ycbcr.cr", 0)
+    expect(cr_lo).to_have_value("135", timeout=10_000)
+    try:
+        cr_lo.fill("138")
+        cr_lo.dispatch_event("change")
+        expect(page.locator("#config-status")).to_have_text("saved skin.ycbcr.cr", timeout=5_000)
+        assert server.get("/api/config").json()["skin"]["ycbcr"]["cr"] == [138.0, 180.0]
+    finally:
+        server.patch("/api/config", original)
+
+
+def test_invalid_value_shows_the_server_error_and_changes_nothing(server: ServerProcess, page: Page) -> None:
+    before = server.get("/api/config").json()
+    page.goto(server.base + "/")
+    near = field(page, "skin.depth.near_m")
+    expect(near).to_have_value("0.5", timeout=10_000)
+    near.fill("5")  # above far_m: the server refuses the pair
+    near.dispatch_event("change")
+    err = page.locator('#config .err[data-err-for="skin.depth.near_m"]')
+    expect(err).to_contain_text("skin.depth", timeout=5_000)
+    expect(err).to_contain_text("must be below far_m")
+    expect(near).to_have_value("0.5")  # the running value is shown again
+    assert server.get("/api/config").json() == before
 
 
 def test_badge_turns_waiting_when_the_skin_is_hidden(server: ServerProcess, browser: Browser) -> None:
     original = server.get("/api/config").json()
-    page = browser.new_page(viewport={"width": 800, "height": 1100})
+    page = browser.new_page(viewport={"width": 800, "height": 1100})  # tablet-sized
     page.goto(server.base + "/")
     expect(page.locator("#badge")).to_have_attribute("data-state", "tracking", timeout=10_000)
+    assert page.evaluate("document.documentElement.scrollWidth <= window.innerWidth + 1")  # no sideways scroll
     try:
         server.patch("/api/config", {"skin": {"depth": {"near_m": 4.0, "far_m": 4.5}}})
         expect(page.locator("#badge")).to_have_attribute("data-state", "waiting", timeout=5_000)
@@ -51,3 +109,23 @@ def test_badge_turns_waiting_when_the_skin_is_hidden(server: ServerProcess, brow
         server.patch("/api/config", original)
     expect(page.locator("#badge")).to_have_attribute("data-state", "tracking", timeout=5_000)
     page.close()
+
+
+def test_page_reconnects_after_a_server_restart(tmp_path: Path, browser: Browser) -> None:
+    srv = ServerProcess(tmp_path)
+    srv.start()
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    try:
+        page.goto(srv.base + "/")
+        expect(page.locator("#badge")).to_have_attribute("data-state", "tracking", timeout=10_000)
+        srv.stop()
+        expect(page.locator("#conn")).to_have_text("reconnecting…", timeout=5_000)
+        expect(page.locator("#badge")).to_have_attribute("data-state", "error", timeout=5_000)
+        srv.start()
+        expect(page.locator("#badge")).to_have_attribute("data-state", "tracking", timeout=15_000)
+        expect(page.locator("#conn")).to_have_text("live", timeout=10_000)
+        seq = page.locator("#view-wrap").get_attribute("data-seq")
+        expect(page.locator("#view-wrap")).not_to_have_attribute("data-seq", seq or "", timeout=5_000)
+    finally:
+        page.close()
+        srv.stop()
