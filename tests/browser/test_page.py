@@ -36,7 +36,7 @@ def page(browser: Browser) -> Iterator[Page]:
     assert not errors, errors
 
 
-def field(page: Page, path: str, index: int | None = None):  # noqa: ANN201
+def field(page: Page, path: str, index: int | None = None):
     name = path if index is None else f"{path}.{index}"
     return page.locator(f'#config [name="{name}"]')
 
@@ -57,7 +57,8 @@ def test_page_shows_tracking_live_view_overlays_and_nodes(server: ServerProcess,
     # The canvas really holds an image: not one flat colour.
     spread = page.evaluate("""() => { const c = document.getElementById('view');
         const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
-        let lo = 255, hi = 0; for (let i = 0; i < d.length; i += 4) { lo = Math.min(lo, d[i]); hi = Math.max(hi, d[i]); }
+        let lo = 255, hi = 0;
+        for (let i = 0; i < d.length; i += 4) { lo = Math.min(lo, d[i]); hi = Math.max(hi, d[i]); }
         return hi - lo; }""")
     assert spread > 100
     expect(page.locator("#nodes tbody tr")).to_have_count(len(server.get("/api/health").json()["nodes"]))
