@@ -106,7 +106,16 @@ selector:
 health:
   wait_timeout_s: 0.5       # no skin hand for this long: state waiting, no position published
 
+predict:                    # /ws/hand?rate=HZ: constant-velocity prediction between frames
+  max_horizon_s: 0.1        # never further than this after the last real estimate
+  max_rate_hz: 1000         # highest rate a client may ask for
+
+rosbridge:                  # /rosbridge: the rosbridge v2 protocol for ROS tooling
+  ros_version: 1            # 1: stamp {secs, nsecs} and header.seq; 2: stamp {sec, nanosec}
+  max_queue: 100            # largest queue_length a subscriber may ask for
+
 server:
   host: 127.0.0.1           # bind address; --host overrides
   port: 8000                # --port overrides
   client_queue: 8           # messages queued per WebSocket client before the oldest is dropped
+  client_timeout_s: 5.0     # a client that stops reading is disconnected after about this long

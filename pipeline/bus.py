@@ -43,6 +43,12 @@ class Subscription:
         self.delivered += 1
         return self._queue.popleft()
 
+    async def wait(self) -> None:
+        """Until a message is queued (or the subscription closes)."""
+        while not self._queue and not self.closed:
+            self._ready.clear()
+            await self._ready.wait()
+
     def get_nowait(self) -> str | None:
         if not self._queue:
             return None
@@ -62,6 +68,7 @@ class Bus:
         self._latest: dict[str, dict[str, Any]] = {}
         self.published = 0
         self._dropped_closed = 0
+        self.dropped_elsewhere = 0  # drops counted by readers with queues of their own (rosbridge)
 
     def subscribe(self, topics: frozenset[str] | None = None, maxsize: int | None = 8) -> Subscription:
         sub = Subscription(topics, maxsize)
@@ -93,6 +100,6 @@ class Bus:
     def stats(self) -> dict[str, int]:
         return {
             "clients": len(self._subs),
-            "dropped": self._dropped_closed + sum(s.dropped for s in self._subs),
+            "dropped": self._dropped_closed + self.dropped_elsewhere + sum(s.dropped for s in self._subs),
             "published": self.published,
         }

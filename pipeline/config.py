@@ -225,6 +225,20 @@ class ServerConfig(_Model):
     host: str = Field("127.0.0.1", description="bind address (override with --host)")
     port: int = Field(8000, ge=0, le=65535, description="port (override with --port)")
     client_queue: int = Field(8, ge=1, le=1000, description="messages queued per WebSocket client")
+    client_timeout_s: float = Field(5.0, gt=0.0, le=600.0, description="a client that stops reading (no pong "
+                                    "to a ping, or a send stuck this long) is disconnected")
+
+
+class PredictConfig(_Model):
+    max_horizon_s: float = Field(0.1, gt=0.0, le=2.0, description="no prediction further than this after the "
+                                 "last real estimate")
+    max_rate_hz: float = Field(1000.0, gt=0.0, le=1000.0, description="highest /ws/hand?rate= accepted")
+
+
+class RosbridgeConfig(_Model):
+    ros_version: Literal[1, 2] = Field(1, description="message flavour: 1 (stamp secs/nsecs, header.seq) or 2 "
+                                       "(sec/nanosec)")
+    max_queue: int = Field(100, ge=1, le=10_000, description="largest queue_length a subscriber may ask for")
 
 
 class Config(_Model):
@@ -239,6 +253,8 @@ class Config(_Model):
     skeleton: SkeletonConfig = SkeletonConfig()
     selector: SelectorConfig = SelectorConfig()
     health: HealthConfig = HealthConfig()
+    predict: PredictConfig = PredictConfig()
+    rosbridge: RosbridgeConfig = RosbridgeConfig()
     server: ServerConfig = ServerConfig()
 
 
@@ -340,7 +356,7 @@ def reference_table() -> str:
                     allowed.append(f"{sym} {bound}")
         ann = f.annotation
         if typing.get_origin(ann) is typing.Literal:
-            allowed.append(" \\| ".join(typing.get_args(ann)))
+            allowed.append(" \\| ".join(str(a) for a in typing.get_args(ann)))
         shown = yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
         desc = (f.description or "").replace("|", "\\|")
         rows.append(f"| `{key}` | `{shown}` | {', '.join(allowed)} | {desc} |")

@@ -110,5 +110,6 @@ class HealthMonitor:
             self._last_stale_pub = now
             pose = self.graph.slots[self._pose_slot].value
             seq = pose.seq if pose is not None else -1
-            self.graph.bus.publish("/hand_followed", message(
-                "/hand_followed", seq, time.time(), cfg.camera.frame_id, None, None, "waiting", reason))
+            msg = message("/hand_followed", seq, time.time(), cfg.camera.frame_id, None, None, "waiting", reason)
+            msg["velocity"] = None
+            self.graph.bus.publish("/hand_followed", msg)

@@ -87,6 +87,7 @@ class SkinResult:
     face_removed_points: int = 0
     reason: str | None = None
     filtered_m: Vec3 | None = None  # Kalman posterior of the hand
+    velocity_m_s: Vec3 | None = None  # its velocity
     covariance_m2: tuple[float, ...] | None = None  # its 3x3 position covariance, row-major
     roi_px: tuple[int, int, int, int] | None = None  # search region (u0, v0, u1, v1); None = full frame
     searched_px: int = 0  # pixels the depth band was taken from
@@ -106,3 +107,4 @@ class HandPose:
     skin_m: Vec3 | None = None
     skeleton_m: Vec3 | None = None
     covariance_m2: tuple[float, ...] | None = None
+    velocity_m_s: Vec3 | None = None  # the hand's velocity (skin branch's Kalman filter)

@@ -64,9 +64,14 @@ async def track_async(recording: Recording, config: Config,
     """
     run = await run_offline(recording, config, ("/hand_followed",), progress)
     fid = config.camera.frame_id
-    return [m or message("/hand_followed", i, float(recording.stamp[i]), fid, None, None, "waiting",
-                         "frame not processed (a node failed on it)")
-            for i, m in enumerate(run.messages["/hand_followed"])]
+    out = []
+    for i, m in enumerate(run.messages["/hand_followed"]):
+        if m is None:
+            m = message("/hand_followed", i, float(recording.stamp[i]), fid, None, None, "waiting",
+                        "frame not processed (a node failed on it)")
+            m["velocity"] = None
+        out.append(m)
+    return out
 
 
 def track(path: str | Path, out: str | Path, config: Config,

@@ -8,6 +8,7 @@ frame) or null and ``covariance`` the 3x3 position covariance (m^2, row-major, 9
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 from pipeline.bus import Bus
@@ -24,14 +25,16 @@ def position(p: Vec3 | None) -> dict[str, float] | None:
 
 def message(topic: str, seq: int, stamp_s: float, frame_id: str, pos: Vec3 | None, source: str | None,
             state: str, reason: str | None, covariance: tuple[float, ...] | None = None) -> dict[str, Any]:
-    return {"topic": topic, "seq": seq, "stamp": stamp_s, "frame_id": frame_id, "position": position(pos),
-            "source": source, "state": state, "reason": reason,
+    return {"topic": topic, "seq": seq, "stamp": stamp_s, "published": time.time(), "frame_id": frame_id,
+            "position": position(pos), "source": source, "state": state, "reason": reason,
             "covariance": None if covariance is None or pos is None else list(covariance)}
 
 
 def pose_message(pose: HandPose, frame_id: str) -> dict[str, Any]:
-    return message("/hand_followed", pose.seq, pose.stamp_s, frame_id, pose.position_m, pose.source,
-                   pose.state, pose.reason, pose.covariance_m2)
+    msg = message("/hand_followed", pose.seq, pose.stamp_s, frame_id, pose.position_m, pose.source,
+                  pose.state, pose.reason, pose.covariance_m2)
+    msg["velocity"] = position(pose.velocity_m_s)
+    return msg
 
 
 def object_message(skin: SkinResult, frame_id: str) -> dict[str, Any]:

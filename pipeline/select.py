@@ -149,4 +149,4 @@ class SelectorNode:
         elif src == "skeleton":
             cov = tuple(float(x) for x in (np.eye(3) * SKELETON_SIGMA_M**2).ravel())
         return HandPose(skin.seq, skin.stamp_s, pos, src, state, reason, skin.object_m, skel,  # type: ignore[arg-type]
-                        cov)
+                        cov, skin.velocity_m_s if pos is not None else None)

@@ -16,6 +16,7 @@ from pipeline.config import Config
 from pipeline.graph import TrackingGraph, build_graph
 from server.routes import config as config_routes
 from server.routes import health as health_routes
+from server.routes import rosbridge as rosbridge_routes
 from server.routes import stream as stream_routes
 from server.routes import view as view_routes
 
@@ -50,6 +51,8 @@ def create_app(config: Config, graph: TrackingGraph | None = None) -> FastAPI:
     app.include_router(health_routes.router)
     app.include_router(stream_routes.router)
     app.include_router(view_routes.router)
+    app.include_router(rosbridge_routes.router)
+    app.state.roshub = rosbridge_routes.RosHub()
     static = web_dir()
     app.mount("/static", StaticFiles(directory=static), name="static")
 

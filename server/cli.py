@@ -35,7 +35,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
     shown = f"[{host}]" if ":" in host else host
     print(f"handtrack: status page http://{shown}:{port}/  API docs http://{shown}:{port}/docs  "
           f"(source: {cfg.source.kind})", flush=True)
-    uvicorn.run(app, host=host, port=port, log_level=args.log_level, ws="websockets-sansio")
+    # The WebSocket ping catches clients that stopped reading: no pong within the timeout, closed.
+    uvicorn.run(app, host=host, port=port, log_level=args.log_level, ws="websockets-sansio",
+                ws_ping_interval=cfg.server.client_timeout_s, ws_ping_timeout=cfg.server.client_timeout_s)
     return 0
 
 

@@ -228,12 +228,13 @@ class SkinNode:
         if res.object_m is not None and tc.kalman:
             self.track.update(frame.stamp_s, res.object_m, tc)
         self._adapt(cfg, frame, s, head)
-        filtered = cov = None
+        filtered = cov = vel = None
         if self.track.active:
             filtered = vec3(self.track.position())
+            vel = vec3(self.track.velocity())
             cov = tuple(float(x) for x in self.track.covariance().ravel())
         self.waiting_reason = res.reason if res.object_m is None else None
-        return dataclasses.replace(res, filtered_m=filtered, covariance_m2=cov, searched_px=searched)
+        return dataclasses.replace(res, filtered_m=filtered, covariance_m2=cov, velocity_m_s=vel, searched_px=searched)
 
     def _adapt(self, cfg: Config, frame: Frame, s: _Search, head: Vec3 | None) -> None:
         sc = cfg.skin

@@ -37,6 +37,8 @@ def test_offline_is_deterministic(rec: Recording) -> None:
                                 skeleton=rec.skeleton[:20] if rec.skeleton is not None else None)
     a = asyncio.run(track_async(short, Config()))
     b = asyncio.run(track_async(short, Config()))
+    for m in a + b:
+        m.pop("published")  # wall-clock publish time: the one field that may differ
     assert a == b
 
 

@@ -14,7 +14,8 @@ from websockets.sync.client import connect
 
 from tests.conftest import ServerProcess, ground_truth
 
-FIELDS = {"topic", "seq", "stamp", "frame_id", "position", "source", "state", "reason", "covariance"}
+FIELDS = {"topic", "seq", "stamp", "published", "frame_id", "position", "source", "state", "reason", "covariance",
+          "velocity"}
 
 
 def receive_for(url: str, seconds: float, until: Any = None) -> list[dict[str, Any]]:

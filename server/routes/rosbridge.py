@@ -1,0 +1,302 @@
+"""``/rosbridge``: the rosbridge v2 protocol (JSON over WebSocket), so ROS tooling (roslibpy,
+roslibjs pages, a ROS node behind a rosbridge client) consumes our output without custom code.
+
+Operations: ``subscribe`` (with ``throttle_rate`` in ms and ``queue_length``), ``unsubscribe``,
+``advertise``, ``unadvertise``, ``publish`` (relayed to this server's other rosbridge subscribers
+of an advertised topic) and ``op: "status"`` errors. Topics: ``/hand_followed``, ``/object`` and
+the 15 joints as ``geometry_msgs/PointStamped``, and ``/tf`` as ``tf2_msgs/TFMessage`` with the
+frames ``hand_followed``, ``object`` and the joints (tf2 names, no leading slash) relative to the
+camera frame. ``rosbridge.ros_version`` picks ROS 1 stamps (``secs``/``nsecs``, ``header.seq``)
+or ROS 2 (``sec``/``nanosec``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import math
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+from fastapi import APIRouter, WebSocket
+from starlette.websockets import WebSocketDisconnect
+
+from pipeline.publish import JOINT_TOPICS
+
+router = APIRouter(tags=["rosbridge"])
+
+POINT = "geometry_msgs/PointStamped"
+TF = "tf2_msgs/TFMessage"
+POINT_TOPICS = ("/hand_followed", "/object", *JOINT_TOPICS)
+TYPES = {**{t: POINT for t in POINT_TOPICS}, "/tf": TF}
+ALIASES = {POINT: {"geometry_msgs/PointStamped", "geometry_msgs/msg/PointStamped"},
+           TF: {"tf2_msgs/TFMessage", "tf2_msgs/msg/TFMessage", "tf/tfMessage"}}
+
+
+def stamp(t: float, ros: int) -> dict[str, int]:
+    secs = math.floor(t)
+    nsecs = min(round((t - secs) * 1e9), 999_999_999)
+    return {"secs": secs, "nsecs": nsecs} if ros == 1 else {"sec": secs, "nanosec": nsecs}
+
+
+def header(seq: int, t: float, frame_id: str, ros: int) -> dict[str, Any]:
+    h: dict[str, Any] = {"stamp": stamp(t, ros), "frame_id": frame_id}
+    if ros == 1:
+        h = {"seq": seq, **h}
+    return h
+
+
+def point_stamped(msg: dict[str, Any], ros: int) -> dict[str, Any] | None:
+    p = msg.get("position")
+    if p is None:
+        return None  # no position, no message: a ROS consumer never sees an invented point
+    return {"header": header(msg["seq"], msg["stamp"], msg["frame_id"], ros),
+            "point": {"x": p["x"], "y": p["y"], "z": p["z"]}}
+
+
+def tf_message(frame: dict[str, dict[str, Any]], ros: int) -> dict[str, Any] | None:
+    transforms = []
+    for topic, msg in frame.items():
+        p = msg.get("position")
+        if p is None:
+            continue
+        transforms.append({
+            "header": header(msg["seq"], msg["stamp"], msg["frame_id"], ros),
+            "child_frame_id": topic.lstrip("/"),
+            "transform": {"translation": {"x": p["x"], "y": p["y"], "z": p["z"]},
+                          "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
+        })
+    return {"transforms": transforms} if transforms else None
+
+
+@dataclass
+class Subscriber:
+    topic: str
+    ids: set[str] = field(default_factory=set)
+    throttle_s: float = 0.0
+    queue: deque[str] = field(default_factory=lambda: deque(maxlen=1))
+    last_sent: float = 0.0
+    dropped: int = 0
+
+
+class Session:
+    """One rosbridge connection: its subscriptions and advertisements."""
+
+    def __init__(self, ws: WebSocket, hub: RosHub):
+        self.ws = ws
+        self.hub = hub
+        self.subs: dict[str, Subscriber] = {}
+        self.advertised: dict[str, str] = {}
+        self.ready = asyncio.Event()
+
+    async def send(self, obj: dict[str, Any]) -> None:
+        await self.ws.send_text(json.dumps(obj, separators=(",", ":")))
+
+    async def error(self, msg: str, op_id: Any = None, level: str = "error") -> None:
+        out: dict[str, Any] = {"op": "status", "level": level, "msg": msg}
+        if op_id is not None:
+            out["id"] = op_id
+        await self.send(out)
+
+    def offer(self, topic: str, text: str) -> None:
+        sub = self.subs.get(topic)
+        if sub is None:
+            return
+        if sub.queue.maxlen is not None and len(sub.queue) == sub.queue.maxlen:
+            sub.dropped += 1
+        sub.queue.append(text)
+        self.ready.set()
+
+    async def pump(self) -> None:
+        timeout = self.ws.app.state.graph.config.server.client_timeout_s
+        while True:
+            self.ready.clear()
+            now = time.monotonic()
+            next_due = math.inf
+            for sub in list(self.subs.values()):
+                if not sub.queue:
+                    continue
+                due = sub.last_sent + sub.throttle_s
+                if now >= due:
+                    # Throttled: the newest message wins; unthrottled: the queue in order.
+                    texts = [sub.queue.pop()] if sub.throttle_s > 0 else list(sub.queue)
+                    sub.queue.clear()
+                    sub.last_sent = now
+                    for text in texts:
+                        await asyncio.wait_for(self.ws.send_text(text), timeout)
+                else:
+                    next_due = min(next_due, due)
+            wait = None if math.isinf(next_due) else max(next_due - time.monotonic(), 0.0005)
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self.ready.wait(), wait)
+
+    async def handle(self, text: str) -> None:
+        try:
+            msg = json.loads(text)
+        except ValueError as exc:
+            await self.error(f"not JSON: {exc}")
+            return
+        if not isinstance(msg, dict) or not isinstance(msg.get("op"), str):
+            await self.error("a rosbridge message is a JSON object with an 'op'")
+            return
+        op, op_id = msg["op"], msg.get("id")
+        topic: str = msg.get("topic")  # type: ignore[assignment]
+        if op in ("subscribe", "unsubscribe", "advertise", "unadvertise", "publish") and not isinstance(topic, str):
+            await self.error(f"{op}: 'topic' (a string) is required", op_id)
+            return
+        if op == "subscribe":
+            await self._subscribe(msg, op_id, topic)
+        elif op == "unsubscribe":
+            sub = self.subs.get(topic)
+            if sub is None:
+                await self.error(f"unsubscribe: not subscribed to {topic}", op_id, "warning")
+                return
+            sub.ids.discard(str(op_id))
+            if not sub.ids:
+                del self.subs[topic]
+        elif op == "advertise":
+            kind = msg.get("type")
+            if not isinstance(kind, str) or "/" not in kind:
+                await self.error("advertise: 'type' such as 'geometry_msgs/PointStamped' is required", op_id)
+                return
+            if topic in TYPES and kind not in ALIASES[TYPES[topic]]:
+                await self.error(f"advertise: {topic} is {TYPES[topic]} here, not {kind}", op_id)
+                return
+            self.advertised[topic] = kind
+            self.hub.advertise(topic, kind)
+        elif op == "unadvertise":
+            self.advertised.pop(topic, None)
+        elif op == "publish":
+            if topic not in self.advertised:
+                await self.error(f"publish: advertise {topic} first", op_id)
+                return
+            if topic in TYPES:
+                await self.error(f"publish: {topic} is published by this server only", op_id)
+                return
+            if not isinstance(msg.get("msg"), dict):
+                await self.error("publish: 'msg' (an object) is required", op_id)
+                return
+            self.hub.relay(topic, msg["msg"], self)
+        elif op in ("set_level", "status"):
+            pass
+        else:
+            await self.error(f"unsupported op {op!r} (subscribe, unsubscribe, advertise, unadvertise, publish)", op_id)
+
+    async def _subscribe(self, msg: dict[str, Any], op_id: Any, topic: str) -> None:
+        kind = msg.get("type")
+        known = TYPES.get(topic) or self.hub.types.get(topic)
+        if known is None:
+            await self.error(f"subscribe: unknown topic {topic}; topics: {', '.join([*TYPES, *self.hub.types])}",
+                             op_id)
+            return
+        if kind and known in ALIASES and kind not in ALIASES[known]:
+            await self.error(f"subscribe: {topic} is {known}, not {kind}", op_id)
+            return
+        try:
+            throttle_ms = float(msg.get("throttle_rate", 0) or 0)
+            queue_length = int(msg.get("queue_length", 0) or 0)
+        except (TypeError, ValueError):
+            await self.error("subscribe: throttle_rate and queue_length must be numbers", op_id)
+            return
+        if throttle_ms < 0 or queue_length < 0:
+            await self.error("subscribe: throttle_rate and queue_length must not be negative", op_id)
+            return
+        cap = self.ws.app.state.graph.config.rosbridge.max_queue
+        sub = self.subs.get(topic) or Subscriber(topic)
+        sub.ids.add(str(op_id))
+        sub.throttle_s = throttle_ms / 1000.0
+        sub.queue = deque(sub.queue, maxlen=max(1, min(queue_length, cap)))
+        self.subs[topic] = sub
+
+
+class RosHub:
+    """Turns bus messages into rosbridge ``publish`` messages (serialised once for all sessions)."""
+
+    def __init__(self) -> None:
+        self.sessions: set[Session] = set()
+        self.types: dict[str, str] = {}  # topics advertised by clients
+        self._seq = -1
+        self._frame: dict[str, dict[str, Any]] = {}
+
+    def advertise(self, topic: str, kind: str) -> None:
+        self.types.setdefault(topic, kind)
+
+    def relay(self, topic: str, msg: dict[str, Any], sender: Session) -> None:
+        text = json.dumps({"op": "publish", "topic": topic, "msg": msg}, separators=(",", ":"))
+        for s in self.sessions:
+            if s is not sender:
+                s.offer(topic, text)
+
+    def on_bus(self, text: str, ros: int) -> None:
+        msg = json.loads(text)
+        topic = msg["topic"]
+        if topic in POINT_TOPICS and any(topic in s.subs for s in self.sessions):
+            body = point_stamped(msg, ros)
+            if body is not None:
+                out = json.dumps({"op": "publish", "topic": topic, "msg": body}, separators=(",", ":"))
+                for s in self.sessions:
+                    s.offer(topic, out)
+        # /tf: one message per frame, sent when its /hand_followed (published last) arrives.
+        if msg["seq"] != self._seq:
+            self._seq, self._frame = msg["seq"], {}
+        if topic in POINT_TOPICS:
+            self._frame[topic] = msg
+        if topic == "/hand_followed":
+            tf = tf_message(self._frame, ros)
+            self._frame = {}
+            if tf is not None and any("/tf" in s.subs for s in self.sessions):
+                out = json.dumps({"op": "publish", "topic": "/tf", "msg": tf}, separators=(",", ":"))
+                for s in self.sessions:
+                    s.offer("/tf", out)
+
+
+@router.websocket("/rosbridge")
+async def rosbridge(ws: WebSocket) -> None:
+    await ws.accept()
+    app = ws.app
+    graph = app.state.graph
+    hub: RosHub = app.state.roshub
+    session = Session(ws, hub)
+    hub.sessions.add(session)
+    if len(hub.sessions) == 1:
+        app.state.rostask = asyncio.create_task(_feed(app))
+
+    async def listen() -> None:
+        while True:
+            m = await ws.receive()
+            if m["type"] == "websocket.disconnect":
+                return
+            if m.get("text") is not None:
+                await session.handle(m["text"])
+            else:
+                await session.error("binary frames are not supported; send JSON text")
+
+    tasks = [asyncio.create_task(session.pump()), asyncio.create_task(listen())]
+    try:
+        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for t in tasks:
+            t.cancel()
+        for t in tasks:
+            with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, RuntimeError, OSError, TimeoutError):
+                await t
+        hub.sessions.discard(session)
+        graph.bus.dropped_elsewhere += sum(s.dropped for s in session.subs.values())
+        if not hub.sessions and getattr(app.state, "rostask", None) is not None:
+            app.state.rostask.cancel()
+            app.state.rostask = None
+
+
+async def _feed(app: Any) -> None:
+    """While any rosbridge session is open, read every topic from the bus into the hub."""
+    graph = app.state.graph
+    sub = graph.bus.subscribe(None, maxsize=256)
+    try:
+        while True:
+            text = await sub.get()
+            app.state.roshub.on_bus(text, graph.config.rosbridge.ros_version)
+    finally:
+        graph.bus.unsubscribe(sub)
