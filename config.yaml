@@ -119,3 +119,7 @@ server:
   port: 8000                # --port overrides
   client_queue: 8           # messages queued per WebSocket client before the oldest is dropped
   client_timeout_s: 5.0     # a client that stops reading is disconnected after about this long
+  token: null               # set (8+ characters) to require "Authorization: Bearer TOKEN" for config changes
+  protect_reads: false      # with a token: reads need it too (WebSockets: ?token=TOKEN)
+  allowed_origins: []       # browser origins allowed on WebSockets besides the page's own
+  max_body_bytes: 65536     # largest request body accepted

@@ -227,6 +227,13 @@ class ServerConfig(_Model):
     client_queue: int = Field(8, ge=1, le=1000, description="messages queued per WebSocket client")
     client_timeout_s: float = Field(5.0, gt=0.0, le=600.0, description="a client that stops reading (no pong "
                                     "to a ping, or a send stuck this long) is disconnected")
+    token: str | None = Field(None, min_length=8, max_length=256, description="when set, changing the config "
+                              "needs `Authorization: Bearer TOKEN` (shown masked by GET /api/config)")
+    protect_reads: bool = Field(False, description="with a token: reads (REST and WebSocket) need it too; "
+                                "WebSockets take it as ?token=")
+    allowed_origins: tuple[str, ...] = Field((), description="browser origins allowed on WebSockets besides the "
+                                             "page's own (e.g. http://robot-panel:8080)")
+    max_body_bytes: int = Field(65536, ge=1024, le=16 * 1024 * 1024, description="largest request body accepted")
 
 
 class PredictConfig(_Model):
@@ -301,6 +308,77 @@ def load_config(path: str | Path | None) -> Config:
     except yaml.YAMLError as exc:
         raise ConfigError([{"loc": "(file)", "msg": f"bad YAML: {exc}", "type": "yaml_error"}], origin) from None
     return validate_config({} if data is None else data, origin)
+
+
+TOKEN_MASK = "********"
+
+
+def public_dump(cfg: Config) -> dict[str, Any]:
+    """The configuration as JSON for readers: the token is masked, never shown."""
+    data = cfg.model_dump(mode="json")
+    if data["server"]["token"] is not None:
+        data["server"]["token"] = TOKEN_MASK
+    return data
+
+
+def strip_mask(patch: Any) -> Any:
+    """A patch that sends the mask back (a GET, edited and PATCHed) keeps the current token."""
+    if isinstance(patch, dict) and isinstance(patch.get("server"), dict) and patch["server"].get("token") == TOKEN_MASK:
+        patch = {**patch, "server": {k: v for k, v in patch["server"].items() if k != "token"}}
+    return patch
+
+
+def save_config(cfg: Config, path: str | Path) -> None:
+    """Write ``cfg`` to ``path`` atomically (temp file in the same directory, fsync, rename),
+    keeping the file's comments and layout: only values that differ are rewritten."""
+    import os
+    import tempfile
+
+    from ruamel.yaml import YAML
+    from ruamel.yaml.comments import CommentedMap
+
+    p = Path(path)
+    ry = YAML()
+    ry.preserve_quotes = True
+    ry.representer.add_representer(type(None), lambda r, _: r.represent_scalar("tag:yaml.org,2002:null", "null"))
+    doc: Any = CommentedMap()
+    if p.is_file():
+        loaded = ry.load(p.read_text(encoding="utf-8"))
+        if isinstance(loaded, dict):
+            doc = loaded
+
+    def update(node: Any, new: dict[str, Any]) -> None:
+        for key, value in new.items():
+            if isinstance(value, dict):
+                if not isinstance(node.get(key), dict):
+                    node[key] = CommentedMap()
+                update(node[key], value)
+            elif key not in node or _plain(node[key]) != value:
+                if isinstance(value, list) and isinstance(node.get(key), list):
+                    seq = node[key]
+                    seq[:] = value  # keep the flow style ([a, b]) and any comment on the line
+                else:
+                    node[key] = value
+
+    update(doc, cfg.model_dump(mode="json"))
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=str(p.parent))
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            ry.dump(doc, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, p)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, list):
+        return [_plain(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    return v
 
 
 def deep_merge(base: dict[str, Any], patch: dict[str, Any]) -> dict[str, Any]:

@@ -70,6 +70,7 @@ class NodeStats:
         self.errors = 0
         self.processed = 0
         self.skipped = 0
+        self.bad = 0
         self.last_output: float | None = None
         self.last_error_at: float | None = None
 
@@ -111,6 +112,7 @@ class NodeStats:
             "errors": self.errors,
             "processed": self.processed,
             "skipped": self.skipped,
+            "bad_frames": self.bad,
         }
 
 
@@ -206,10 +208,12 @@ class Stage:
 class SourceStage(Stage):
     """Reads frames from a source, paced by the source's period (none when offline or lockstep)."""
 
-    def __init__(self, node: Source, graph: Graph, out: Slot[Any], done: Slot[Any] | None = None):
+    def __init__(self, node: Source, graph: Graph, out: Slot[Any], done: Slot[Any] | None = None,
+                 check: Callable[[Any], str | None] | None = None):
         super().__init__(node, graph)
         self.source = node
         self.out = out
+        self.check = check  # why a frame is unusable (counted and skipped), or None
         self.done = done  # lockstep: the slot whose value marks a frame as finished
         self._next_t: float | None = None
         self._last_seq = -1
@@ -261,6 +265,12 @@ class SourceStage(Stage):
         frame = await self._call(self.source.read)
         if frame is None:
             raise EndOfStream
+        problem = self.check(frame) if self.check is not None else None
+        if problem is not None:
+            self.stats.bad += 1
+            self.stats.set_state("ok", f"skipped a bad frame ({self.stats.bad} so far): {problem}")
+            log.warning("skipped a bad frame: %s", problem)
+            return
         self.stats.record(time.perf_counter() - t0)
         self.stats.set_state("ok")
         self._last_seq = frame.seq

@@ -22,6 +22,7 @@ from pipeline.bus import Bus
 from pipeline.config import Config
 from pipeline.engine import Graph, MapStage, Side, Source, SourceStage, TimerStage
 from pipeline.health import HealthMonitor
+from pipeline.messages import frame_problem
 from pipeline.publish import BranchPublisher, HandPublisher
 from pipeline.select import SelectorNode
 from pipeline.skeleton import SkeletonNode
@@ -82,7 +83,8 @@ def build_graph(config: Config, *, source: Source | None = None, bus: Bus | None
     frames, joints, skin, faces = g.slot("frames"), g.slot("joints"), g.slot("skin"), g.slot("faces")
     poses, published = g.slot("poses"), g.slot("published")
 
-    g.source_stage = SourceStage(source or make_source(config), g, frames, done=published if lockstep else None)
+    g.source_stage = SourceStage(source or make_source(config), g, frames, done=published if lockstep else None,
+                                 check=frame_problem)
     g.add(g.source_stage)
     g.add(MapStage(SkeletonNode(), g, frames, joints, threaded=False))
     g.add(MapStage(FaceDetectorNode(), g, frames, faces, sides=[joints]))

@@ -108,3 +108,25 @@ class HandPose:
     skeleton_m: Vec3 | None = None
     covariance_m2: tuple[float, ...] | None = None
     velocity_m_s: Vec3 | None = None  # the hand's velocity (skin branch's Kalman filter)
+
+
+def frame_problem(frame: object) -> str | None:
+    """Why a frame cannot be processed (wrong types, shapes, sizes), or None when it can."""
+    if not isinstance(frame, Frame):
+        return f"not a Frame: {type(frame).__name__}"
+    rgb, depth, K = frame.rgb, frame.depth_mm, frame.K
+    if not isinstance(rgb, np.ndarray) or rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        return f"rgb must be (H,W,3) uint8, got {getattr(rgb, 'shape', '?')} {getattr(rgb, 'dtype', '?')}"
+    if not isinstance(depth, np.ndarray) or depth.ndim != 2 or depth.dtype != np.uint16:
+        return f"depth must be (H,W) uint16, got {getattr(depth, 'shape', '?')} {getattr(depth, 'dtype', '?')}"
+    if depth.shape != rgb.shape[:2]:
+        return f"depth {depth.shape} and rgb {rgb.shape[:2]} differ in size (not registered)"
+    if min(depth.shape) < 8:
+        return f"frame too small: {depth.shape}"
+    if not isinstance(K, np.ndarray) or K.shape != (3, 3) or not np.isfinite(K).all() or K[0, 0] <= 0 or K[1, 1] <= 0:
+        return "K must be a finite (3,3) pinhole matrix with positive focal lengths"
+    if frame.skeleton_m is not None and np.shape(frame.skeleton_m) != (15, 3):
+        return f"skeleton must be (15,3), got {np.shape(frame.skeleton_m)}"
+    if not np.isfinite(frame.stamp_s):
+        return "stamp is not finite"
+    return None

@@ -14,6 +14,7 @@ from fastapi.staticfiles import StaticFiles
 
 from pipeline.config import Config
 from pipeline.graph import TrackingGraph, build_graph
+from server import security
 from server.routes import config as config_routes
 from server.routes import health as health_routes
 from server.routes import rosbridge as rosbridge_routes
@@ -27,8 +28,9 @@ def web_dir() -> Path:
     return Path(str(resources.files("web")))
 
 
-def create_app(config: Config, graph: TrackingGraph | None = None) -> FastAPI:
-    """Build the app. The graph is built from ``config`` unless given; it runs with the app."""
+def create_app(config: Config, graph: TrackingGraph | None = None, config_path: Path | None = None) -> FastAPI:
+    """Build the app. The graph is built from ``config`` unless given; it runs with the app.
+    ``config_path`` is where ``PATCH /api/config?persist=true`` writes."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -53,6 +55,8 @@ def create_app(config: Config, graph: TrackingGraph | None = None) -> FastAPI:
     app.include_router(view_routes.router)
     app.include_router(rosbridge_routes.router)
     app.state.roshub = rosbridge_routes.RosHub()
+    app.state.config_path = config_path
+    security.install(app)
     static = web_dir()
     app.mount("/static", StaticFiles(directory=static), name="static")
 

@@ -31,13 +31,15 @@ def cmd_serve(args: argparse.Namespace) -> int:
     sys.setswitchinterval(0.0005)
     host = args.host or cfg.server.host
     port = cfg.server.port if args.port is None else args.port
-    app = create_app(cfg)
+    app = create_app(cfg, config_path=Path(args.config) if args.config else (
+        Path("config.yaml") if Path("config.yaml").is_file() else None))
     shown = f"[{host}]" if ":" in host else host
     print(f"handtrack: status page http://{shown}:{port}/  API docs http://{shown}:{port}/docs  "
           f"(source: {cfg.source.kind})", flush=True)
     # The WebSocket ping catches clients that stopped reading: no pong within the timeout, closed.
     uvicorn.run(app, host=host, port=port, log_level=args.log_level, ws="websockets-sansio",
-                ws_ping_interval=cfg.server.client_timeout_s, ws_ping_timeout=cfg.server.client_timeout_s)
+                ws_ping_interval=cfg.server.client_timeout_s, ws_ping_timeout=cfg.server.client_timeout_s,
+                ws_max_size=cfg.server.max_body_bytes, h11_max_incomplete_event_size=cfg.server.max_body_bytes)
     return 0
 
 

@@ -79,7 +79,7 @@ class ServerProcess:
             if self.proc.poll() is not None:
                 raise RuntimeError(f"server exited: {self.log()}")
             try:
-                if httpx.get(self.base + "/api/health", timeout=1.0).status_code == 200:
+                if httpx.get(self.base + "/api/health", timeout=1.0).status_code in (200, 401):  # 401: reads need a token
                     return
             except httpx.HTTPError:
                 pass

@@ -25,6 +25,7 @@ from fastapi import APIRouter, WebSocket
 from starlette.websockets import WebSocketDisconnect
 
 from pipeline.publish import JOINT_TOPICS
+from server.security import admit
 
 router = APIRouter(tags=["rosbridge"])
 
@@ -255,6 +256,8 @@ class RosHub:
 
 @router.websocket("/rosbridge")
 async def rosbridge(ws: WebSocket) -> None:
+    if not await admit(ws):
+        return
     await ws.accept()
     app = ws.app
     graph = app.state.graph

@@ -22,6 +22,7 @@ from starlette.websockets import WebSocketDisconnect
 from pipeline.bus import Bus, Subscription
 from pipeline.predict import predict, predictable
 from pipeline.publish import TOPICS
+from server.security import admit
 
 router = APIRouter(tags=["streams"])
 
@@ -69,6 +70,8 @@ async def ws_hand(ws: WebSocket, rate: float | None = None) -> None:
     """One JSON message per processed frame on ``/hand_followed``; with ``rate=HZ``, predicted
     positions (``source: "predicted"``) at that rate in between, up to ``predict.max_horizon_s``
     after the last real estimate and never while waiting."""
+    if not await admit(ws):
+        return
     await ws.accept()
     graph = ws.app.state.graph
     cfg = graph.config
@@ -112,6 +115,8 @@ async def ws_hand(ws: WebSocket, rate: float | None = None) -> None:
 @router.websocket("/ws/stream")
 async def ws_stream(ws: WebSocket, topics: str | None = None) -> None:
     """Any published topics, comma separated (``/object,/left_hand,/head``); all when omitted."""
+    if not await admit(ws):
+        return
     await ws.accept()
     wanted = frozenset(t.strip() for t in topics.split(",") if t.strip()) if topics else frozenset(TOPICS)
     unknown = sorted(wanted - set(TOPICS))

@@ -21,6 +21,7 @@ from starlette.websockets import WebSocketDisconnect
 from pipeline.config import JOINT_NAMES, Config
 from pipeline.messages import Frame, HandPose, Joints, SkinResult
 from pipeline.skin.colour import skin_mask
+from server.security import admit
 
 router = APIRouter(tags=["streams"])
 
@@ -88,6 +89,8 @@ def build_view(cfg: Config, frame: Frame, skin: SkinResult | None, joints: Joint
 @router.websocket("/ws/view")
 async def ws_view(ws: WebSocket, fps: float = 5.0, width: int = 320) -> None:
     """The latest frame as a small JPEG with overlays, ``fps`` times a second (at most 15)."""
+    if not await admit(ws):
+        return
     await ws.accept()
     graph = ws.app.state.graph
     period = 1.0 / min(max(fps, 0.5), 15.0)
