@@ -79,7 +79,8 @@ class ServerProcess:
             if self.proc.poll() is not None:
                 raise RuntimeError(f"server exited: {self.log()}")
             try:
-                if httpx.get(self.base + "/api/health", timeout=1.0).status_code in (200, 401):  # 401: reads need a token
+                # 401: the server is up, its reads need a token
+                if httpx.get(self.base + "/api/health", timeout=1.0).status_code in (200, 401):
                     return
             except httpx.HTTPError:
                 pass
