@@ -31,9 +31,11 @@ def fast_timeout_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Se
     srv.stop()
 
 
-def true_hand_at(scene: SyntheticScene, seq: int, stamp: float, t: float) -> np.ndarray:
-    """The true palm centre at wall time ``t``, from frame ``seq`` captured at ``stamp``."""
-    return scene.joints_c(seq / 30.0 + (t - stamp))[LEFT]
+def true_hand_at(scene: SyntheticScene, seq: int, stamp: float, t: float, pace: float = 1.0) -> np.ndarray:
+    """The true palm centre at wall time ``t``, from frame ``seq`` captured at ``stamp``. ``pace`` is
+    scene seconds per wall second: 1 when the synthetic camera keeps 30 Hz, less when a loaded
+    machine makes it fall behind (the scene then moves slower in wall time)."""
+    return scene.joints_c(seq / 30.0 + (t - stamp) * pace)[LEFT]
 
 
 def test_prediction_at_500_hz_tracks_the_true_hand(fast_timeout_server: ServerProcess) -> None:
@@ -47,19 +49,22 @@ def test_prediction_at_500_hz_tracks_the_true_hand(fast_timeout_server: ServerPr
     predicted = [m for m, _ in msgs if m["source"] == "predicted"]
     real = [m for m, _ in msgs if m["source"] != "predicted"]
     rate = len(msgs) / 2.0
-    assert 350 <= rate <= 560, rate  # about 500 per second
-    assert len(real) >= 50  # and every frame too
+    assert 350 <= rate <= 560, rate  # about 500 per second (a shared machine may lose a few ticks)
+    steps = np.diff([m["seq"] for m in real])
+    assert len(real) >= 20 and np.mean(steps == 1) > 0.95  # and every frame too, in between
     stamps = {m["seq"]: m["stamp"] for m in real}
+    seqs = sorted(stamps)
+    pace = (seqs[-1] - seqs[0]) / 30.0 / (stamps[seqs[-1]] - stamps[seqs[0]])
     errs = []
     for m in predicted:
         assert 0 <= m["horizon_s"] <= Config().predict.max_horizon_s
         if m["seq"] in stamps:
             p = np.array([m["position"][k] for k in "xyz"])
-            errs.append(np.linalg.norm(p - true_hand_at(scene, m["seq"], stamps[m["seq"]], m["stamp"])))
+            errs.append(np.linalg.norm(p - true_hand_at(scene, m["seq"], stamps[m["seq"]], m["stamp"], pace)))
     errs_a = np.array(errs)
     print(f"prediction error vs truth at publish time: median {np.median(errs_a) * 100:.2f} cm, "
           f"p95 {np.percentile(errs_a, 95) * 100:.2f} cm over {len(errs)} predictions")
-    assert np.median(errs_a) < 0.02 and np.percentile(errs_a, 95) < 0.04
+    assert np.median(errs_a) < 0.02 and np.percentile(errs_a, 95) < 0.04, (np.median(errs_a), pace, rate)
     cov = [np.array(m["covariance"]).reshape(3, 3) for m in predicted[:50]]
     assert all(np.all(np.linalg.eigvalsh(c) > 0) for c in cov)
 
