@@ -49,22 +49,52 @@ class CameraConfig(_Model):
     frame_id: str = Field("camera", min_length=1, max_length=64, description="frame_id of every message")
 
 
+class TopicsConfig(_Model):
+    color: str = Field("/camera/rgb/image_color", description="rosbag: colour sensor_msgs/Image (rgb8, bgr8)")
+    depth: str = Field("/camera/depth_registered/image_raw", description="rosbag: depth Image registered to "
+                       "colour (16UC1 mm, 32FC1 m)")
+    camera_info: str = Field("/camera/rgb/camera_info", description="rosbag: sensor_msgs/CameraInfo (intrinsics)")
+    points: str = Field("/camera/depth_registered/points", description="rosbag: organised XYZRGB PointCloud2, "
+                        "used when colour or depth images are absent")
+    tf: str = Field("/tf", description="rosbag: tf2_msgs/TFMessage with the body tracker's frames")
+    tf_static: str = Field("/tf_static", description="rosbag: static transforms")
+
+
+class FramesConfig(_Model):
+    camera: str = Field("camera_rgb_optical_frame", description="tf frame of the colour camera (optical)")
+    joint: str = Field("{joint}_{user}", description="tf frame name of a tracker joint: openni_tracker's "
+                       "head_1, left_hand_1, ...")
+
+    @model_validator(mode="after")
+    def _placeholders(self) -> FramesConfig:
+        if "{joint}" not in self.joint or "{user}" not in self.joint:
+            raise ValueError("frames.joint needs both {joint} and {user}")
+        return self
+
+
 class SourceConfig(_Model):
-    kind: Literal["synthetic", "replay"] = Field("synthetic", description="where frames come from")
+    kind: Literal["synthetic", "replay", "rosbag", "camera"] = Field("synthetic", description="where frames "
+                                                                     "come from")
     scenario: Literal["handover", "under_car", "arm_swap", "elbow_as_hand", "frozen_joint", "hand_near_face",
                       "skin_distractor", "lighting_drift", "fast_motion", "hand_leaves", "two_people"] = Field(
         "handover", description="synthetic scenario to render (see README, Scenarios)")
     resolution: Literal["vga", "qvga"] = Field("vga", description="synthetic frame size: 640x480 or 320x240")
     fps: float = Field(30.0, gt=0, le=1000, description="synthetic frame rate (Hz)")
     seed: int = Field(0, ge=0, le=2**31 - 1, description="synthetic scene seed (deterministic)")
-    path: str | None = Field(None, description="recording (.npz) for kind=replay")
-    loop: bool = Field(True, description="replay: start again at the end instead of stopping")
-    realtime: bool = Field(True, description="replay at the recorded speed (false: as fast as possible)")
+    path: str | None = Field(None, description="replay: the .npz recording; rosbag: the bag (file or ROS 2 "
+                             "directory, .db3 or .mcap)")
+    loop: bool = Field(True, description="replay/rosbag: start again at the end instead of stopping")
+    realtime: bool = Field(True, description="replay/rosbag at the recorded pace (false: as fast as possible)")
+    speed: float = Field(1.0, gt=0.0, le=100.0, description="replay/rosbag: N x the recorded pace")
+    device: Literal["openni2", "realsense"] = Field("openni2", description="camera: OpenCV's OpenNI2 backend, "
+                                                    "or Intel RealSense (pip install handtrack[realsense])")
+    topics: TopicsConfig = TopicsConfig()
+    frames: FramesConfig = FramesConfig()
 
     @model_validator(mode="after")
     def _replay_needs_path(self) -> SourceConfig:
-        if self.kind == "replay" and not self.path:
-            raise ValueError("source.kind 'replay' needs source.path")
+        if self.kind in ("replay", "rosbag") and not self.path:
+            raise ValueError(f"source.kind '{self.kind}' needs source.path")
         return self
 
 

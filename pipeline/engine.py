@@ -163,6 +163,9 @@ class Stage:
     async def step(self) -> None:
         raise NotImplementedError
 
+    def prepare(self) -> None:
+        """Called before (re)opening the node."""
+
     async def _call(self, fn: Callable[..., T], *args: Any) -> T:
         if self.threaded:
             return await asyncio.to_thread(fn, *args)
@@ -175,6 +178,7 @@ class Stage:
         while True:
             try:
                 if not opened:
+                    self.prepare()
                     await self._call(self.node.open)
                     opened = True
                 await self.step()
@@ -224,6 +228,13 @@ class SourceStage(Stage):
     def replace(self, source: Source) -> None:
         """Swap in a new source before the next read (config change); the old one is closed."""
         self._pending = source
+
+    def prepare(self) -> None:
+        # A failing source (a camera that is not there) is replaced before the next attempt to open.
+        if self._pending is not None:
+            self.source, self._pending = self._pending, None
+            self.node = self.source
+            self._next_t = None
 
     def spec(self) -> StageSpec:
         return StageSpec(self.name, (), (self.out.name,), True)

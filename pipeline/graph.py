@@ -39,7 +39,16 @@ def make_source(cfg: Config) -> Source:
         return SyntheticSource(sc.scenario, sc.resolution, sc.seed, sc.fps, cfg.robot.position_m, process=True)
     if sc.kind == "replay":
         assert sc.path is not None
-        return ReplaySource(sc.path, realtime=sc.realtime, loop=sc.loop)
+        return ReplaySource(sc.path, realtime=sc.realtime, loop=sc.loop, speed=sc.speed)
+    if sc.kind == "rosbag":
+        from pipeline.sources.bagsource import RosbagSource
+
+        assert sc.path is not None
+        return RosbagSource(sc.path, cfg, realtime=sc.realtime, loop=sc.loop, speed=sc.speed)
+    if sc.kind == "camera":
+        from pipeline.sources.camera import CameraSource
+
+        return CameraSource(sc.device)
     raise ValueError(f"unknown source kind {sc.kind!r}")
 
 

@@ -1,4 +1,4 @@
-"""``handtrack``: serve | track | synth | eval | bench."""
+"""``handtrack``: serve | track | synth | eval | bench | convert | record."""
 
 from __future__ import annotations
 
@@ -141,6 +141,51 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_convert(args: argparse.Namespace) -> int:
+    from pipeline.recording import save_recording
+    from pipeline.sources.rosbag import load_bag
+
+    cfg = _load(args.config)
+    t0 = time.perf_counter()
+    rec = load_bag(args.bag, cfg)
+    save_recording(rec, args.out)
+    skel = "with" if rec.skeleton is not None else "without"
+    print(f"handtrack: {len(rec)} frames {rec.rgb.shape[2]}x{rec.rgb.shape[1]} {skel} skeleton -> {args.out} "
+          f"in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from pipeline.graph import make_source
+    from pipeline.messages import frame_problem
+    from pipeline.recording import Recording, save_recording
+
+    cfg = _load(args.config)
+    source = make_source(cfg)
+    frames = []
+    source.open()
+    try:
+        period = source.period_s()
+        t_end = time.monotonic() + args.seconds
+        next_t = time.monotonic()
+        while time.monotonic() < t_end:
+            frame = source.read()
+            if frame is None:
+                break
+            if frame_problem(frame) is None:
+                frames.append(frame)
+            if period:
+                next_t += period
+                time.sleep(max(next_t - time.monotonic(), 0))
+    except KeyboardInterrupt:
+        pass
+    finally:
+        source.close()
+    save_recording(Recording.from_frames(frames), args.out)
+    print(f"handtrack: recorded {len(frames)} frames from {cfg.source.kind} -> {args.out}", file=sys.stderr)
+    return 0
+
+
 def _positive(text: str) -> int:
     value = int(text)
     if value < 1:
@@ -188,6 +233,18 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--no-latency", action="store_true", help="skip the capture-to-client latency run")
     b.add_argument("--latency-seconds", type=float, default=5.0, help="seconds per client count")
     b.set_defaults(fn=cmd_bench)
+
+    c = sub.add_parser("convert", help="convert a ROS 1/ROS 2/MCAP bag to the .npz recording format")
+    c.add_argument("bag", help=".bag file, or a ROS 2 bag directory (.db3 or .mcap)")
+    c.add_argument("--out", required=True, help="output .npz")
+    c.add_argument("--config", help="config file (source.topics, source.frames, robot)")
+    c.set_defaults(fn=cmd_convert)
+
+    r = sub.add_parser("record", help="record what the configured source delivers to a .npz")
+    r.add_argument("--out", required=True, help="output .npz")
+    r.add_argument("--seconds", type=float, default=10.0, help="how long (Ctrl-C stops early)")
+    r.add_argument("--config", help="config file (the source)")
+    r.set_defaults(fn=cmd_record)
     return p
 
 
@@ -197,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
     logging.getLogger("httpx").setLevel(logging.WARNING)
     try:
         return int(args.fn(args))
-    except (ConfigError, RecordingError) as exc:
+    except (ConfigError, RecordingError, OSError, RuntimeError) as exc:
         print(f"handtrack: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

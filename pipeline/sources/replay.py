@@ -18,11 +18,13 @@ class ReplaySource:
 
     name = "capture"
 
-    def __init__(self, recording: Recording | str | Path, *, realtime: bool = True, loop: bool = False):
+    def __init__(self, recording: Recording | str | Path, *, realtime: bool = True, loop: bool = False,
+                 speed: float = 1.0):
         self._recording = recording if isinstance(recording, Recording) else None
         self._path = None if isinstance(recording, Recording) else Path(recording)
         self.realtime = realtime
         self.loop = loop
+        self.speed = speed
         self._i = 0
         self._seq = 0
 
@@ -35,7 +37,10 @@ class ReplaySource:
     def open(self) -> None:
         if self._recording is None:
             assert self._path is not None
-            self._recording = load_recording(self._path)
+            self._recording = self._load(self._path)
+
+    def _load(self, path: Path) -> Recording:
+        return load_recording(path)
 
     def close(self) -> None:
         pass
@@ -45,7 +50,8 @@ class ReplaySource:
             return None
         st = self.recording.stamp
         d = np.diff(st)
-        return float(np.median(d)) if d.size and np.median(d) > 0 else 1.0 / 30.0
+        period = float(np.median(d)) if d.size and np.median(d) > 0 else 1.0 / 30.0
+        return period / self.speed
 
     def read(self) -> Frame | None:
         rec = self.recording

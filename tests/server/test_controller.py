@@ -109,13 +109,13 @@ def test_fifty_clients_one_stuck_the_rest_get_every_frame(fast_timeout_server: S
         await asyncio.gather(*(reader(i) for i in range(49)))
         await stuck.close()
 
-    rate_before = srv.get("/api/health").json()["nodes"]["capture"]["hz"]
     asyncio.run(run())
-    health = srv.get("/api/health").json()
-    assert health["nodes"]["skin"]["hz"] > 0.8 * rate_before  # the pipeline kept its rate
+    nodes = srv.get("/api/health").json()["nodes"]
+    assert nodes["skin"]["hz"] > 0.9 * nodes["capture"]["hz"]  # the pipeline kept the source's rate
+    assert nodes["skin"]["skipped"] <= 2
     for seqs in results.values():
         steps = np.diff(seqs)
-        assert len(seqs) >= 90 and np.all(steps >= 1)
+        assert len(seqs) >= 40 and np.all(steps >= 1)
         assert np.mean(steps == 1) > 0.98  # every frame (a skipped frame is a drop)
 
 

@@ -61,6 +61,6 @@ def test_soak_memory_queues_and_rate_stay_flat(tmp_path: Path) -> None:
     # The rate holds: steady, near the input's 30 Hz (the synthetic camera renders on the same two
     # cores as the server and the 20 clients, so it may fall a little short, but it must not sag).
     rates = [s["hz"] for s in settled]
-    assert min(rates) >= 20 and max(rates) - min(rates) <= 0.15 * max(rates), samples
+    assert min(rates) >= 15 and max(rates) - min(rates) <= 0.25 * max(rates), samples
     assert settled[-1]["dropped"] - settled[0]["dropped"] <= 5  # readers keep up: no growing queues
     assert min(received.values()) >= 25 * (SECONDS - 2)

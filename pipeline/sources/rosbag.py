@@ -1,0 +1,341 @@
+"""ROS 1 bags, ROS 2 bags and MCAP files (read with ``rosbags``, no ROS install) as recordings.
+
+What is read, with the usual Kinect-driver topic names by default (``source.topics``):
+``sensor_msgs/Image`` colour (rgb8, bgr8) and depth (16UC1 millimetres, 32FC1 metres), or an
+organised ``sensor_msgs/PointCloud2`` with x, y, z and rgb fields; ``sensor_msgs/CameraInfo`` for
+the intrinsics; and ``/tf`` from a body tracker: openni_tracker's ``head_1``, ``left_hand_1``, ...
+(user id suffix) under ``openni_depth_frame``, composed through the tf tree into the colour
+camera's optical frame. Colour and depth are paired by header stamp; the tracked user is the one
+whose torso is nearest the robot. Errors name what is wrong: the file, the topic, the encoding.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pipeline.config import JOINT_NAMES, Config
+from pipeline.recording import Recording, RecordingError
+from pipeline.sources.tf import TfBuffer, matrix_to_quat
+
+PAIR_TOLERANCE_S = 0.02
+OPTICAL_FROM_LINK = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])  # REP 103
+
+
+class BagError(RecordingError):
+    pass
+
+
+def _typestores() -> tuple[Any, Any]:
+    try:
+        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    except ImportError:
+        raise BagError("reading ROS bags needs the rosbags library: pip install 'handtrack[rosbag]'") from None
+
+    tf_def = get_types_from_msg("geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage")
+    ros1 = get_typestore(Stores.ROS1_NOETIC)
+    ros2 = get_typestore(Stores.ROS2_HUMBLE)
+    for ts in (ros1, ros2):
+        if "tf2_msgs/msg/TFMessage" not in ts.types:
+            ts.register(tf_def)
+    return ros1, ros2
+
+
+def _stamp(header: Any) -> float:
+    st = header.stamp
+    return float(st.sec) + float(st.nanosec) * 1e-9
+
+
+def decode_image(msg: Any, kind: str) -> np.ndarray:
+    """Colour -> (H,W,3) uint8 RGB; depth -> (H,W) uint16 millimetres (0 = no reading)."""
+    h, w, enc = int(msg.height), int(msg.width), str(msg.encoding).lower()
+    data = np.asarray(msg.data, dtype=np.uint8)
+    big = bool(msg.is_bigendian)
+    if kind == "color":
+        if enc not in ("rgb8", "bgr8"):
+            raise BagError(f"unsupported colour encoding {msg.encoding!r} (rgb8 or bgr8)")
+        img = data.reshape(h, int(msg.step))[:, : w * 3].reshape(h, w, 3)
+        return np.ascontiguousarray(img[..., ::-1] if enc == "bgr8" else img)
+    if enc in ("16uc1", "mono16"):
+        dt = np.dtype(">u2" if big else "<u2")
+        return data.reshape(h, int(msg.step)).view(dt)[:, :w].astype(np.uint16)
+    if enc == "32fc1":
+        dt = np.dtype(">f4" if big else "<f4")
+        m = data.reshape(h, int(msg.step)).view(dt)[:, :w].astype(np.float32)
+        mm = np.where(np.isfinite(m) & (m > 0), np.round(m * 1000.0), 0)
+        return np.clip(mm, 0, 65535).astype(np.uint16)
+    raise BagError(f"unsupported depth encoding {msg.encoding!r} (16UC1 millimetres or 32FC1 metres)")
+
+
+def decode_points(msg: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Organised PointCloud2 (x, y, z, rgb) -> rgb (H,W,3), depth (H,W) mm, points (H,W,3) m."""
+    h, w = int(msg.height), int(msg.width)
+    if h <= 1:
+        raise BagError("PointCloud2 is not organised (height 1): cannot make an image of it")
+    fields = {f.name: f for f in msg.fields}
+    for need in ("x", "y", "z"):
+        if need not in fields or int(fields[need].datatype) != 7:
+            raise BagError(f"PointCloud2 needs float32 field {need!r}; has {sorted(fields)}")
+    colour = fields.get("rgb") or fields.get("rgba")
+    if colour is None:
+        raise BagError(f"PointCloud2 needs an 'rgb' field; has {sorted(fields)}")
+    raw = np.asarray(msg.data, dtype=np.uint8).reshape(h, int(msg.row_step))[:, : w * int(msg.point_step)]
+    raw = raw.reshape(h, w, int(msg.point_step))
+    order = ">" if msg.is_bigendian else "<"
+
+    def f32(off: int) -> np.ndarray:
+        return np.ascontiguousarray(raw[..., off:off + 4]).view(np.dtype(order + "f4"))[..., 0]
+
+    xyz = np.stack([f32(int(fields[k].offset)) for k in ("x", "y", "z")], axis=-1)
+    packed = np.ascontiguousarray(raw[..., colour.offset:colour.offset + 4]).view(np.dtype(order + "u4"))[..., 0]
+    rgb = np.stack([(packed >> 16) & 255, (packed >> 8) & 255, packed & 255], axis=-1).astype(np.uint8)
+    z = xyz[..., 2]
+    depth = np.where(np.isfinite(z) & (z > 0), np.round(z * 1000.0), 0).astype(np.uint16)
+    return rgb, depth, xyz
+
+
+def intrinsics_from_points(xyz: np.ndarray) -> np.ndarray:
+    """Fit fx, fy, cx, cy to an organised cloud (u = fx x/z + cx), for bags without CameraInfo."""
+    h, w, _ = xyz.shape
+    v, u = np.mgrid[0:h, 0:w]
+    ok = np.isfinite(xyz).all(axis=-1) & (xyz[..., 2] > 0)
+    if ok.sum() < 10:
+        raise BagError("PointCloud2 has too few valid points to recover the intrinsics")
+    a = xyz[ok][:, 0] / xyz[ok][:, 2]
+    b = xyz[ok][:, 1] / xyz[ok][:, 2]
+    fx, cx = np.linalg.lstsq(np.stack([a, np.ones_like(a)], 1), u[ok].astype(float), rcond=None)[0]
+    fy, cy = np.linalg.lstsq(np.stack([b, np.ones_like(b)], 1), v[ok].astype(float), rcond=None)[0]
+    return np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]])
+
+
+def _open(path: Path) -> Any:
+    from rosbags.highlevel import AnyReader, AnyReaderError
+
+    if not path.exists():
+        raise BagError(f"{path}: no such bag")
+    _, ros2 = _typestores()
+    try:
+        reader = AnyReader([path], default_typestore=ros2)
+        reader.open()
+    except (AnyReaderError, Exception) as exc:  # rosbags raises several kinds on a broken file
+        raise BagError(f"{path}: not a readable ROS bag ({type(exc).__name__}: {exc})") from None
+    return reader
+
+
+def skeleton_at(tf: TfBuffer, t: float, camera_frame: str, pattern: str, robot: np.ndarray) -> np.ndarray:
+    """The 15 joints (NaN where unknown) of the tracked user nearest the robot, in ``camera_frame``."""
+    users: set[str] = set()
+    rx = re.compile("^" + re.escape(pattern).replace(r"\{joint\}", "(?P<j>[a-z_]+)")
+                    .replace(r"\{user\}", "(?P<u>[0-9]+)") + "$")
+    for f in tf.frames():
+        m = rx.match(f)
+        if m and m.group("j") in JOINT_NAMES:
+            users.add(m.group("u"))
+    best: np.ndarray | None = None
+    best_d = np.inf
+    for user in sorted(users):
+        joints = np.full((15, 3), np.nan)
+        for i, name in enumerate(JOINT_NAMES):
+            p = tf.point(camera_frame, pattern.format(joint=name, user=user), t)
+            if p is not None:
+                joints[i] = p
+        anchor = joints[JOINT_NAMES.index("torso")]
+        if not np.isfinite(anchor).all():
+            finite = joints[np.isfinite(joints).all(axis=1)]
+            if not len(finite):
+                continue
+            anchor = finite.mean(axis=0)
+        d = float(np.linalg.norm(anchor - robot))
+        if d < best_d:
+            best, best_d = joints, d
+    return best if best is not None else np.full((15, 3), np.nan)
+
+
+def load_bag(path: str | Path, cfg: Config, progress: Callable[[int, int], None] | None = None) -> Recording:
+    """Read a bag into a ``Recording`` (frames at the colour stamps that have a depth partner)."""
+    p = Path(path)
+    tc = cfg.source.topics
+    reader = _open(p)
+    try:
+        topics = {c.topic for c in reader.connections}
+        use_points = tc.points in topics and (tc.color not in topics or tc.depth not in topics)
+        needed = [tc.points] if use_points else [tc.color, tc.depth]
+        missing = [t for t in needed if t not in topics]
+        if missing:
+            raise BagError(f"{p}: topic(s) {', '.join(missing)} not in the bag; it has {', '.join(sorted(topics))}"
+                           f" (set source.topics)")
+        wanted = {*needed, tc.camera_info, tc.tf, tc.tf_static}
+        conns = [c for c in reader.connections if c.topic in wanted]
+        colour: list[tuple[float, np.ndarray]] = []
+        depth: list[tuple[float, np.ndarray]] = []
+        clouds: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
+        K: np.ndarray | None = None
+        tf = TfBuffer()
+        total = sum(c.msgcount for c in conns)
+        for n, (conn, _, raw) in enumerate(reader.messages(connections=conns)):
+            try:
+                msg = reader.deserialize(raw, conn.msgtype)
+            except Exception as exc:  # noqa: BLE001 - a corrupt message is a clear error, not a crash
+                raise BagError(f"{p}: cannot decode a {conn.msgtype} on {conn.topic}: {exc}") from None
+            if conn.topic == tc.color and not use_points:
+                colour.append((_stamp(msg.header), decode_image(msg, "color")))
+            elif conn.topic == tc.depth and not use_points:
+                depth.append((_stamp(msg.header), decode_image(msg, "depth")))
+            elif conn.topic == tc.points and use_points:
+                clouds.append((_stamp(msg.header), *decode_points(msg)))
+            elif conn.topic == tc.camera_info and K is None:
+                k = getattr(msg, "K", None)
+                if k is None:
+                    k = msg.k
+                K = np.asarray(k, dtype=np.float64).reshape(3, 3)
+            elif conn.topic in (tc.tf, tc.tf_static):
+                for tr in msg.transforms:
+                    t, q = tr.transform.translation, tr.transform.rotation
+                    tf.add(tr.header.frame_id, tr.child_frame_id, _stamp(tr.header), (t.x, t.y, t.z),
+                           (q.x, q.y, q.z, q.w), static=conn.topic == tc.tf_static)
+            if progress is not None and n % 50 == 0:
+                progress(n, total)
+    finally:
+        reader.close()
+
+    frames: list[tuple[float, np.ndarray, np.ndarray]] = []
+    if use_points:
+        if not clouds:
+            raise BagError(f"{p}: no messages on {tc.points}")
+        if K is None:
+            K = intrinsics_from_points(clouds[0][3])
+        frames = [(t, rgb, d) for t, rgb, d, _ in clouds]
+    else:
+        if not colour or not depth:
+            raise BagError(f"{p}: no messages on {tc.color if not colour else tc.depth}")
+        if K is None:
+            raise BagError(f"{p}: no camera intrinsics: topic {tc.camera_info} missing (or use a PointCloud2)")
+        d_stamps = np.array([t for t, _ in depth])
+        for t, rgb in colour:
+            j = int(np.argmin(np.abs(d_stamps - t)))
+            if abs(d_stamps[j] - t) <= PAIR_TOLERANCE_S:
+                if depth[j][1].shape != rgb.shape[:2]:
+                    raise BagError(f"{p}: depth {depth[j][1].shape} and colour {rgb.shape[:2]} are not registered")
+                frames.append((t, rgb, depth[j][1]))
+        if not frames:
+            raise BagError(f"{p}: no colour frame has a depth frame within {PAIR_TOLERANCE_S * 1000:.0f} ms")
+    robot = np.asarray(cfg.robot.position_m)
+    has_skeleton = any(re.search(r"_[0-9]+$", f) for f in tf.frames())
+    skel = (np.stack([skeleton_at(tf, t, cfg.source.frames.camera, cfg.source.frames.joint, robot)
+                      for t, _, _ in frames]).astype(np.float32) if has_skeleton else None)
+    return Recording(
+        rgb=np.stack([f[1] for f in frames]), depth=np.stack([f[2] for f in frames]),
+        stamp=np.array([f[0] for f in frames], dtype=np.float64), K=K, skeleton=skel)
+
+
+def write_bag(rec: Recording, path: str | Path, cfg: Config, ros: int = 1, points: bool = False,
+              depth_encoding: str = "16UC1", storage: str = "sqlite3") -> None:
+    """Write a recording as a bag a Kinect driver and openni_tracker would have produced (tests,
+    interoperability): images or an organised cloud, camera info, the camera's tf and the joints
+    as ``{joint}_1`` frames under ``openni_depth_frame``."""
+    from rosbags.rosbag1 import Writer as Writer1
+    from rosbags.rosbag2 import StoragePlugin
+    from rosbags.rosbag2 import Writer as Writer2
+
+    ros1, ros2 = _typestores()
+    ts = ros1 if ros == 1 else ros2
+    T = ts.types
+    tc, fr = cfg.source.topics, cfg.source.frames
+    p = Path(path)
+
+    def header(t: float, frame: str) -> Any:
+        sec = int(t)
+        stamp = T["builtin_interfaces/msg/Time"](sec=sec, nanosec=int(round((t - sec) * 1e9)))
+        if ros == 1:
+            return T["std_msgs/msg/Header"](seq=0, stamp=stamp, frame_id=frame)
+        return T["std_msgs/msg/Header"](stamp=stamp, frame_id=frame)
+
+    def tfs(t: float, pairs: list[tuple[str, str, np.ndarray, np.ndarray]]) -> Any:
+        out = []
+        for parent, child, r, tr in pairs:
+            x, y, z, w = matrix_to_quat(r)
+            out.append(T["geometry_msgs/msg/TransformStamped"](
+                header=header(t, parent), child_frame_id=child,
+                transform=T["geometry_msgs/msg/Transform"](
+                    translation=T["geometry_msgs/msg/Vector3"](x=float(tr[0]), y=float(tr[1]), z=float(tr[2])),
+                    rotation=T["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w))))
+        return T["tf2_msgs/msg/TFMessage"](transforms=out)
+
+    def info(t: float, h: int, w: int) -> Any:
+        kw = dict(header=header(t, fr.camera), height=h, width=w, distortion_model="plumb_bob",
+                  binning_x=0, binning_y=0,
+                  roi=T["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0,
+                                                              do_rectify=False))
+        arrays = {"D": np.zeros(5), "K": rec.K.ravel().astype(np.float64), "R": np.eye(3).ravel(),
+                  "P": np.hstack([rec.K, np.zeros((3, 1))]).ravel()}
+        kw.update({(k if ros == 1 else k.lower()): v for k, v in arrays.items()})
+        return T["sensor_msgs/msg/CameraInfo"](**kw)
+
+    if ros == 1:
+        writer: Any = Writer1(p)
+    else:
+        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        writer = Writer2(p, version=9, storage_plugin=plugin)
+    ser = ts.serialize_ros1 if ros == 1 else ts.serialize_cdr
+    with writer:
+        def conn(topic: str, kind: str) -> Any:
+            return writer.add_connection(topic, kind, typestore=ts)
+
+        c_tf = conn(tc.tf, "tf2_msgs/msg/TFMessage")
+        c_info = conn(tc.camera_info, "sensor_msgs/msg/CameraInfo")
+        c_col = c_dep = c_pts = None
+        if points:
+            c_pts = conn(tc.points, "sensor_msgs/msg/PointCloud2")
+        else:
+            c_col = conn(tc.color, "sensor_msgs/msg/Image")
+            c_dep = conn(tc.depth, "sensor_msgs/msg/Image")
+        n, h, w = rec.rgb.shape[:3]
+        link_from_optical = OPTICAL_FROM_LINK.T
+        for i in range(n):
+            t = float(rec.stamp[i]) + 1000.0  # bags start at a plausible epoch
+            ns = int(t * 1e9)
+            pairs = [("camera_link", fr.camera, link_from_optical, np.zeros(3)),
+                     ("camera_link", "openni_depth_frame", np.eye(3), np.array([0.0, 0.02, 0.0]))]
+            if rec.skeleton is not None:
+                for j, name in enumerate(JOINT_NAMES):
+                    pc = rec.skeleton[i, j].astype(np.float64)
+                    if np.isfinite(pc).all():
+                        pl = link_from_optical @ pc - np.array([0.0, 0.02, 0.0])  # in openni_depth_frame
+                        pairs.append(("openni_depth_frame", fr.joint.format(joint=name, user=1), np.eye(3), pl))
+            writer.write(c_tf, ns, ser(tfs(t, pairs), "tf2_msgs/msg/TFMessage"))
+            writer.write(c_info, ns, ser(info(t, h, w), "sensor_msgs/msg/CameraInfo"))
+            if points:
+                d = rec.depth[i].astype(np.float32) / 1000.0
+                v, u = np.mgrid[0:h, 0:w]
+                x = (u - rec.K[0, 2]) * d / rec.K[0, 0]
+                y = (v - rec.K[1, 2]) * d / rec.K[1, 1]
+                z = np.where(d > 0, d, np.nan).astype(np.float32)
+                x, y = np.where(d > 0, x, np.nan).astype(np.float32), np.where(d > 0, y, np.nan).astype(np.float32)
+                c = rec.rgb[i].astype(np.uint32)
+                packed = ((c[..., 0] << 16) | (c[..., 1] << 8) | c[..., 2]).astype(np.uint32)
+                buf = np.zeros((h, w, 16), np.uint8)
+                for k, arr in enumerate((x, y, z)):
+                    buf[..., 4 * k:4 * k + 4] = arr[..., None].view(np.uint8).reshape(h, w, 4)
+                buf[..., 12:16] = packed[..., None].view(np.uint8).reshape(h, w, 4)
+                PF = T["sensor_msgs/msg/PointField"]
+                msg = T["sensor_msgs/msg/PointCloud2"](
+                    header=header(t, fr.camera), height=h, width=w,
+                    fields=[PF(name=nm, offset=4 * k, datatype=7, count=1) for k, nm in enumerate(("x", "y", "z", "rgb"))],
+                    is_bigendian=False, point_step=16, row_step=16 * w, data=buf.ravel(), is_dense=False)
+                writer.write(c_pts, ns, ser(msg, "sensor_msgs/msg/PointCloud2"))
+            else:
+                img = T["sensor_msgs/msg/Image"](header=header(t, fr.camera), height=h, width=w, encoding="rgb8",
+                                                 is_bigendian=0, step=3 * w, data=rec.rgb[i].ravel())
+                writer.write(c_col, ns, ser(img, "sensor_msgs/msg/Image"))
+                if depth_encoding == "32FC1":
+                    dm = np.where(rec.depth[i] > 0, rec.depth[i] / 1000.0, np.nan).astype("<f4")
+                    data, step = dm.view(np.uint8).ravel(), 4 * w
+                else:
+                    data, step = rec.depth[i].astype("<u2").view(np.uint8).ravel(), 2 * w
+                dimg = T["sensor_msgs/msg/Image"](header=header(t, fr.camera), height=h, width=w,
+                                                  encoding=depth_encoding, is_bigendian=0, step=step, data=data)
+                writer.write(c_dep, ns, ser(dimg, "sensor_msgs/msg/Image"))
