@@ -231,6 +231,11 @@ class SkeletonConfig(_Model):
     hand: Literal["nearest", "left", "right"] = Field(
         "nearest", description="skeleton hand to compare: the one nearest the robot, or a fixed side"
     )
+    source: Literal["frame", "rosbridge"] = Field("frame", description="joints from the frame (synthetic, "
+                                                  "recording, bag) or from /tf of a body tracker over rosbridge")
+    rosbridge_url: str = Field("ws://127.0.0.1:9090", description="rosbridge server of the body tracker "
+                               "(reconnects by itself)")
+    tf_topic: str = Field("/tf", description="topic of the tracker's tf2_msgs/TFMessage")
 
 
 class FusionConfig(_Model):

@@ -54,12 +54,12 @@ class CameraSource:
             cap.release()
             raise CameraUnavailable("no OpenNI2 camera found (is it plugged in? does this OpenCV build have the "
                                     "OpenNI2 backend? pip's opencv-python-headless does not)")
-        cap.set(cv2.CAP_OPENNI_REGISTRATION, 1)
+        cap.set(cv2.CAP_OPENNI_REGISTRATION, 1)  # type: ignore[attr-defined]
         self._cap = cap
 
     def _open_realsense(self) -> None:
         try:
-            import pyrealsense2 as rs  # type: ignore[import-not-found]
+            import pyrealsense2 as rs
         except ImportError:
             raise CameraUnavailable("pyrealsense2 is not installed: pip install 'handtrack[realsense]'") from None
         ctx = rs.context()

@@ -61,11 +61,11 @@ def decode_image(msg: Any, kind: str) -> np.ndarray:
         img = data.reshape(h, int(msg.step))[:, : w * 3].reshape(h, w, 3)
         return np.ascontiguousarray(img[..., ::-1] if enc == "bgr8" else img)
     if enc in ("16uc1", "mono16"):
-        dt = np.dtype(">u2" if big else "<u2")
-        return data.reshape(h, int(msg.step)).view(dt)[:, :w].astype(np.uint16)
+        u16 = np.dtype(">u2" if big else "<u2")
+        return data.reshape(h, int(msg.step)).view(u16)[:, :w].astype(np.uint16)
     if enc == "32fc1":
-        dt = np.dtype(">f4" if big else "<f4")
-        m = data.reshape(h, int(msg.step)).view(dt)[:, :w].astype(np.float32)
+        f32 = np.dtype(">f4" if big else "<f4")
+        m = data.reshape(h, int(msg.step)).view(f32)[:, :w].astype(np.float32)
         mm = np.where(np.isfinite(m) & (m > 0), np.round(m * 1000.0), 0)
         return np.clip(mm, 0, 65535).astype(np.uint16)
     raise BagError(f"unsupported depth encoding {msg.encoding!r} (16UC1 millimetres or 32FC1 metres)")
@@ -179,7 +179,7 @@ def load_bag(path: str | Path, cfg: Config, progress: Callable[[int, int], None]
         for n, (conn, _, raw) in enumerate(reader.messages(connections=conns)):
             try:
                 msg = reader.deserialize(raw, conn.msgtype)
-            except Exception as exc:  # noqa: BLE001 - a corrupt message is a clear error, not a crash
+            except Exception as exc:
                 raise BagError(f"{p}: cannot decode a {conn.msgtype} on {conn.topic}: {exc}") from None
             if conn.topic == tc.color and not use_points:
                 colour.append((_stamp(msg.header), decode_image(msg, "color")))
@@ -249,7 +249,7 @@ def write_bag(rec: Recording, path: str | Path, cfg: Config, ros: int = 1, point
 
     def header(t: float, frame: str) -> Any:
         sec = int(t)
-        stamp = T["builtin_interfaces/msg/Time"](sec=sec, nanosec=int(round((t - sec) * 1e9)))
+        stamp = T["builtin_interfaces/msg/Time"](sec=sec, nanosec=round((t - sec) * 1e9))
         if ros == 1:
             return T["std_msgs/msg/Header"](seq=0, stamp=stamp, frame_id=frame)
         return T["std_msgs/msg/Header"](stamp=stamp, frame_id=frame)
@@ -324,7 +324,8 @@ def write_bag(rec: Recording, path: str | Path, cfg: Config, ros: int = 1, point
                 PF = T["sensor_msgs/msg/PointField"]
                 msg = T["sensor_msgs/msg/PointCloud2"](
                     header=header(t, fr.camera), height=h, width=w,
-                    fields=[PF(name=nm, offset=4 * k, datatype=7, count=1) for k, nm in enumerate(("x", "y", "z", "rgb"))],
+                    fields=[PF(name=nm, offset=4 * k, datatype=7, count=1)
+                            for k, nm in enumerate(("x", "y", "z", "rgb"))],
                     is_bigendian=False, point_step=16, row_step=16 * w, data=buf.ravel(), is_dense=False)
                 writer.write(c_pts, ns, ser(msg, "sensor_msgs/msg/PointCloud2"))
             else:

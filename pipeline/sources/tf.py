@@ -9,6 +9,7 @@ nearest samples). Frame names are normalised (no leading slash), as tf2 does.
 from __future__ import annotations
 
 import bisect
+import itertools
 from collections import defaultdict, deque
 from dataclasses import dataclass, field
 
@@ -119,7 +120,7 @@ class TfBuffer:
         if path is None:
             return None
         m = np.eye(4)
-        for a, b in zip(path, path[1:], strict=False):
+        for a, b in itertools.pairwise(path):
             if (a, b) in self._edges:
                 step = self._edges[(a, b)].at(time_s, self.tolerance_s)
             else:

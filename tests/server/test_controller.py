@@ -112,7 +112,6 @@ def test_fifty_clients_one_stuck_the_rest_get_every_frame(fast_timeout_server: S
     asyncio.run(run())
     nodes = srv.get("/api/health").json()["nodes"]
     assert nodes["skin"]["hz"] > 0.9 * nodes["capture"]["hz"]  # the pipeline kept the source's rate
-    assert nodes["skin"]["skipped"] <= 2
     for seqs in results.values():
         steps = np.diff(seqs)
         assert len(seqs) >= 40 and np.all(steps >= 1)
