@@ -7,15 +7,27 @@ camera:
   frame_id: camera          # frame_id of every published message
 
 source:
-  kind: synthetic           # synthetic | replay
+  kind: synthetic           # synthetic | replay | rosbag | camera
   scenario: handover        # synthetic scene: handover, under_car, arm_swap, elbow_as_hand, frozen_joint,
                             # hand_near_face, skin_distractor, lighting_drift, fast_motion, hand_leaves, two_people
   resolution: vga           # vga (640x480) | qvga (320x240), synthetic only
   fps: 30                   # synthetic frame rate, Hz
   seed: 0                   # synthetic scene seed: person, skin tone, clothes, distance, speed
-  path: null                # replay: the .npz recording
-  loop: true                # replay: start again at the end (false: stop, state waiting)
-  realtime: true            # replay: at the recorded rate (false: as fast as possible)
+  path: null                # replay: the .npz recording; rosbag: the bag (file, or ROS 2 directory)
+  loop: true                # replay/rosbag: start again at the end (false: stop, state waiting)
+  realtime: true            # replay/rosbag: at the recorded rate (false: as fast as possible)
+  speed: 1.0                # replay/rosbag: N x the recorded rate
+  device: openni2           # camera: openni2 (OpenCV's OpenNI2 backend) | realsense
+  topics:                   # rosbag topics (Kinect driver defaults)
+    color: /camera/rgb/image_color              # sensor_msgs/Image rgb8 | bgr8
+    depth: /camera/depth_registered/image_raw   # sensor_msgs/Image 16UC1 mm | 32FC1 m, registered
+    camera_info: /camera/rgb/camera_info        # sensor_msgs/CameraInfo
+    points: /camera/depth_registered/points     # organised XYZRGB PointCloud2 (when no images)
+    tf: /tf                                     # the body tracker's frames
+    tf_static: /tf_static
+  frames:
+    camera: camera_rgb_optical_frame            # tf frame of the colour camera (optical)
+    joint: "{joint}_{user}"                     # openni_tracker: head_1, left_hand_1, ...
 
 robot:
   # The hand-over point of the robot, beside the camera: 0.5 m right, 0.6 m below and 0.3 m
@@ -93,6 +105,9 @@ track:                      # Kalman filter on the skin hand and the search regi
 
 skeleton:
   hand: nearest             # nearest (to the robot) | left | right; body trackers mirror sides
+  source: frame             # frame (synthetic, recording, bag) | rosbridge (a body tracker elsewhere)
+  rosbridge_url: ws://127.0.0.1:9090   # rosbridge: the tracker's rosbridge server
+  tf_topic: /tf             # rosbridge: its tf2_msgs/TFMessage topic
 
 selector:
   mode: prox                # prox | fusion

@@ -21,7 +21,6 @@ class Subscription:
         self._queue: deque[str] = deque(maxlen=maxsize)
         self._ready = asyncio.Event()
         self.dropped = 0
-        self.delivered = 0
         self.closed = False
 
     def wants(self, topic: str) -> bool:
@@ -40,7 +39,6 @@ class Subscription:
                 raise EOFError("subscription closed")
             self._ready.clear()
             await self._ready.wait()
-        self.delivered += 1
         return self._queue.popleft()
 
     async def wait(self) -> None:
@@ -52,7 +50,6 @@ class Subscription:
     def get_nowait(self) -> str | None:
         if not self._queue:
             return None
-        self.delivered += 1
         return self._queue.popleft()
 
     def close(self) -> None:

@@ -404,7 +404,6 @@ class Graph:
         self.slots: dict[str, Slot[Any]] = {}
         self.end_of_stream = asyncio.Event()
         self._tasks: list[asyncio.Task[None]] = []
-        self._failure_hooks: list[Callable[[str], None]] = []
         self.failures = 0
         self.frame_times_s: list[float] = []  # lockstep: time each frame spent in the graph
         self.started_at: float | None = None
@@ -432,12 +431,7 @@ class Graph:
         self.config = config
 
     def on_failure(self, name: str) -> None:
-        self.failures += 1
-        for hook in self._failure_hooks:
-            hook(name)
-
-    def add_failure_hook(self, hook: Callable[[str], None]) -> None:
-        self._failure_hooks.append(hook)
+        self.failures += 1  # lockstep stages stop waiting for a frame a node failed on
 
     async def start(self) -> None:
         if self._tasks:

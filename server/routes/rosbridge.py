@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from fastapi import APIRouter, WebSocket
-from starlette.websockets import WebSocketDisconnect
 
 from pipeline.publish import JOINT_TOPICS
+from server.routes.stream import race
 from server.security import admit
 
 router = APIRouter(tags=["rosbridge"])
@@ -277,15 +277,9 @@ async def rosbridge(ws: WebSocket) -> None:
             else:
                 await session.error("binary frames are not supported; send JSON text")
 
-    tasks = [asyncio.create_task(session.pump()), asyncio.create_task(listen())]
     try:
-        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        await race(session.pump(), listen())
     finally:
-        for t in tasks:
-            t.cancel()
-        for t in tasks:
-            with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, RuntimeError, OSError, TimeoutError):
-                await t
         hub.sessions.discard(session)
         graph.bus.dropped_elsewhere += sum(s.dropped for s in session.subs.values())
         if not hub.sessions and getattr(app.state, "rostask", None) is not None:

@@ -27,6 +27,21 @@ from server.security import admit
 router = APIRouter(tags=["streams"])
 
 
+async def race(*coros: Coroutine[Any, Any, None]) -> None:
+    """Run the coroutines until the first one ends (the client left, or a send timed out), then
+    cancel and reap the others: no task outlives its connection."""
+    tasks = [asyncio.create_task(c) for c in coros]
+    try:
+        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for t in tasks:
+            t.cancel()
+        for t in tasks:
+            with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, RuntimeError, OSError,
+                                     TimeoutError):
+                await t
+
+
 def status(msg: str, **extra: object) -> str:
     return json.dumps({"op": "status", "level": "error", "msg": msg, **extra})
 
@@ -50,16 +65,9 @@ async def relay(ws: WebSocket, bus: Bus, sub: Subscription,
                 return
             await send(status("this stream is read-only; it accepts no messages"))
 
-    tasks = [asyncio.create_task((pump or forward)()), asyncio.create_task(listen())]
     try:
-        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        await race((pump or forward)(), listen())
     finally:
-        for t in tasks:
-            t.cancel()
-        for t in tasks:
-            with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, RuntimeError, OSError,
-                                     TimeoutError):
-                await t
         bus.unsubscribe(sub)
         with contextlib.suppress(RuntimeError, OSError):
             await ws.close()
