@@ -74,6 +74,14 @@ class ServerProcess:
             [sys.executable, "-m", "server.cli", "serve", "--config", str(self.config_path), "--port",
              str(self.port), "--log-level", "warning"],
             stdout=log, stderr=subprocess.STDOUT, cwd=ROOT, env=env)
+        try:
+            self._wait_up(timeout_s)
+        except BaseException:
+            self.stop()  # never leave a half-started server (and its render worker) behind
+            raise
+
+    def _wait_up(self, timeout_s: float) -> None:
+        assert self.proc is not None
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:

@@ -21,10 +21,13 @@ def _serve(args: tuple[Any, ...], out: Any, stop: Any) -> None:
     from pipeline.sources.scenes import SyntheticScene
 
     scene = SyntheticScene(*args)
+    parent = mp.parent_process()
     i = 0
     while not stop.is_set():
         f = scene.render(i)
         while not stop.is_set():
+            if parent is not None and not parent.is_alive():
+                return  # the server died without stopping us: do not render for nobody
             try:
                 out.put((i, f.rgb, f.depth_mm, f.K, f.skeleton_m, f.hand_gt_m, f.face_gt_m, f.faces_gt_m), timeout=0.2)
                 break
