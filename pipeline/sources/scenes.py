@@ -44,6 +44,17 @@ def smoothstep(x: float) -> float:
     return x * x * (3 - 2 * x)
 
 
+def rise_hold_fall(c: float, start: float, rise: float, hold: float, fall: float) -> float:
+    """0 until ``start``, eased up to 1 over ``rise``, 1 for ``hold``, eased back over ``fall``."""
+    if c < start:
+        return 0.0
+    if c < start + rise:
+        return smoothstep((c - start) / rise)
+    if c < start + rise + hold:
+        return 1.0
+    return 1.0 - smoothstep((c - start - rise - hold) / fall)
+
+
 def two_link_elbow(s: np.ndarray, h: np.ndarray, l1: float, l2: float,
                    bend: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Elbow of a two-link arm from shoulder ``s`` to hand ``h`` bending towards ``bend``; the hand
@@ -170,14 +181,7 @@ class Scenario:
         return np.array([self.lateral_m + sway, self.distance_m, 0.0])
 
     def reach_phase(self, t: float) -> float:
-        c = (t * self.speed) % CYCLE_S
-        if c < 1.0:
-            return 0.0
-        if c < 2.5:
-            return smoothstep((c - 1.0) / 1.5)
-        if c < 3.5:
-            return 1.0
-        return 1.0 - smoothstep((c - 3.5) / 1.5)
+        return rise_hold_fall((t * self.speed) % CYCLE_S, 1.0, 1.5, 1.0, 1.5)
 
     def reach_target(self, shoulder: np.ndarray) -> np.ndarray:
         l1, l2 = self.person.arm
@@ -402,14 +406,7 @@ class FastMotion(Scenario):
         self.blur_s = 1.0 / 60.0
 
     def reach_phase(self, t: float) -> float:
-        c = t % 1.2
-        if c < 0.3:
-            return 0.0
-        if c < 0.6:
-            return smoothstep((c - 0.3) / 0.3)
-        if c < 0.75:
-            return 1.0
-        return 1.0 - smoothstep((c - 0.75) / 0.3)
+        return rise_hold_fall(t % 1.2, 0.3, 0.3, 0.15, 0.3)
 
 
 class HandLeaves(Scenario):
