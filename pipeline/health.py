@@ -11,7 +11,7 @@ import time
 from enum import StrEnum
 from typing import TYPE_CHECKING, Any
 
-from pipeline.publish import message
+from pipeline.publish import waiting_message
 
 if TYPE_CHECKING:
     from pipeline.config import Config
@@ -103,13 +103,11 @@ class HealthMonitor:
     def tick(self, cfg: Config) -> None:
         state, reason, stale = self._assess(cfg)
         if state is GraphState.STARTING and self.health.state is not GraphState.STARTING:
-            state, reason = GraphState.WAITING, reason
+            state = GraphState.WAITING  # nothing returns to starting
         self.health.transition(state, reason)
         now = self.graph.clock()
         if stale and not self.graph.lockstep and now - self._last_stale_pub >= cfg.health.wait_timeout_s:
             self._last_stale_pub = now
             pose = self.graph.slots[self._pose_slot].value
             seq = pose.seq if pose is not None else -1
-            msg = message("/hand_followed", seq, time.time(), cfg.camera.frame_id, None, None, "waiting", reason)
-            msg["velocity"] = None
-            self.graph.bus.publish("/hand_followed", msg)
+            self.graph.bus.publish("/hand_followed", waiting_message(seq, time.time(), cfg.camera.frame_id, reason))

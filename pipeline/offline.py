@@ -12,7 +12,7 @@ from typing import Any
 from pipeline.bus import Bus
 from pipeline.config import Config
 from pipeline.graph import build_graph
-from pipeline.publish import message
+from pipeline.publish import waiting_message
 from pipeline.recording import Recording, load_recording
 from pipeline.sources.replay import ReplaySource
 
@@ -64,14 +64,8 @@ async def track_async(recording: Recording, config: Config,
     """
     run = await run_offline(recording, config, ("/hand_followed",), progress)
     fid = config.camera.frame_id
-    out = []
-    for i, m in enumerate(run.messages["/hand_followed"]):
-        if m is None:
-            m = message("/hand_followed", i, float(recording.stamp[i]), fid, None, None, "waiting",
-                        "frame not processed (a node failed on it)")
-            m["velocity"] = None
-        out.append(m)
-    return out
+    return [m or waiting_message(i, float(recording.stamp[i]), fid, "frame not processed (a node failed on it)")
+            for i, m in enumerate(run.messages["/hand_followed"])]
 
 
 def track(path: str | Path, out: str | Path, config: Config,

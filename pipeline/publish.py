@@ -30,6 +30,11 @@ def message(topic: str, seq: int, stamp_s: float, frame_id: str, pos: Vec3 | Non
             "covariance": None if covariance is None or pos is None else list(covariance)}
 
 
+def waiting_message(seq: int, stamp_s: float, frame_id: str, reason: str | None) -> dict[str, Any]:
+    """A ``/hand_followed`` message with no position (stalled source, a frame that failed)."""
+    return pose_message(HandPose(seq, stamp_s, None, None, "waiting", reason), frame_id)
+
+
 def pose_message(pose: HandPose, frame_id: str) -> dict[str, Any]:
     msg = message("/hand_followed", pose.seq, pose.stamp_s, frame_id, pose.position_m, pose.source,
                   pose.state, pose.reason, pose.covariance_m2)
