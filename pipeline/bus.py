@@ -34,11 +34,9 @@ class Subscription:
 
     async def get(self) -> str:
         """Next message, oldest first; waits while the queue is empty."""
-        while not self._queue:
-            if self.closed:
-                raise EOFError("subscription closed")
-            self._ready.clear()
-            await self._ready.wait()
+        await self.wait()
+        if not self._queue:
+            raise EOFError("subscription closed")
         return self._queue.popleft()
 
     async def wait(self) -> None:

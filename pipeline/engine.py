@@ -256,11 +256,9 @@ class SourceStage(Stage):
 
     async def step(self) -> None:
         if self._pending is not None:
-            old, self.source, self._pending = self.source, self._pending, None
-            self.node = self.source
-            await self._call(old.close)
+            await self._call(self.source.close)
+            self.prepare()
             await self._call(self.source.open)
-            self._next_t = None
         if self.done is not None and self._last_seq >= 0:
             await self._wait_done()
         period = None if self.graph.lockstep else self.source.period_s()
