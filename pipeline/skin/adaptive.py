@@ -74,6 +74,10 @@ class ThresholdTuner:
             self.updates += 1
         return moved
 
+    def current(self) -> dict[str, Ranges]:
+        """The tuned ranges as they are now (a copy, for readers in other threads)."""
+        return dict(self._ranges)
+
     def snapshot(self) -> dict[str, Any]:
         """The tuned ranges, per space and channel (for /api/health)."""
         out: dict[str, Any] = {}

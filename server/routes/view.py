@@ -9,18 +9,17 @@ from __future__ import annotations
 
 import asyncio
 import base64
-import contextlib
 import time
 from typing import Any
 
 import cv2
 import numpy as np
 from fastapi import APIRouter, WebSocket
-from starlette.websockets import WebSocketDisconnect
 
 from pipeline.config import JOINT_NAMES, Config
 from pipeline.messages import Frame, HandPose, Joints, SkinResult
-from pipeline.skin.colour import skin_mask
+from pipeline.skin.colour import Ranges, skin_mask
+from server.routes.stream import race
 from server.security import admit
 
 router = APIRouter(tags=["streams"])
@@ -42,7 +41,7 @@ def _project(p: Any, K: np.ndarray, scale: float) -> list[float] | None:
 
 
 def build_view(cfg: Config, frame: Frame, skin: SkinResult | None, joints: Joints | None, pose: HandPose | None,
-               faces: Any, tuned: dict[str, Any] | None, width: int) -> dict[str, Any]:
+               faces: Any, ranges: dict[str, Ranges] | None, width: int) -> dict[str, Any]:
     """The view message: JPEG, skin-mask PNG (alpha), and overlay geometry in view pixels."""
     h, w = frame.shape
     scale = width / w
@@ -51,10 +50,6 @@ def build_view(cfg: Config, frame: Frame, skin: SkinResult | None, joints: Joint
     ok, jpeg = cv2.imencode(".jpg", cv2.cvtColor(small, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 70])
     depth = cv2.resize(frame.depth_mm, size, interpolation=cv2.INTER_NEAREST)
     band = (depth > 0) & (depth >= cfg.skin.depth.near_m * 1000) & (depth <= cfg.skin.depth.far_m * 1000)
-    ranges = None
-    if tuned:
-        ranges = {sp: (np.array([v[0] for v in ch.values()] + [0.0] * (3 - len(ch))),
-                       np.array([v[1] for v in ch.values()] + [1.0] * (3 - len(ch)))) for sp, ch in tuned.items()}
     mask = np.zeros(band.shape, np.uint8)
     if band.any():
         mask[band] = skin_mask(small[band], cfg.skin.color_space, cfg.skin, ranges).astype(np.uint8) * 255
@@ -100,24 +95,19 @@ async def ws_view(ws: WebSocket, fps: float = 5.0, width: int = 320) -> None:
         while (await ws.receive())["type"] != "websocket.disconnect":
             pass
 
-    listener = asyncio.create_task(listen())
-    last_seq = -1
-    try:
-        while not listener.done():
+    async def produce() -> None:
+        last_seq = -1
+        while True:
             t0 = time.monotonic()
             s = graph.slots
             frame = s["frames"].value
             if frame is not None and frame.seq != last_seq:
                 last_seq = frame.seq
                 cfg = graph.config
-                tuned = graph.skin_node.tuner.snapshot() if cfg.skin.adaptive.enabled else None
+                ranges = graph.skin_node.tuner.current() if cfg.skin.adaptive.enabled else None
                 msg = await asyncio.to_thread(build_view, cfg, frame, s["skin"].value, s["joints"].value,
-                                              s["poses"].value, s["faces"].value, tuned, width)
+                                              s["poses"].value, s["faces"].value, ranges, width)
                 await ws.send_json(msg)
             await asyncio.sleep(max(period - (time.monotonic() - t0), 0.01))
-    except (WebSocketDisconnect, RuntimeError, OSError):
-        pass
-    finally:
-        listener.cancel()
-        with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, RuntimeError):
-            await listener
+
+    await race(produce(), listen())
