@@ -16,7 +16,7 @@ import numpy as np
 
 from pipeline.config import Config
 from pipeline.messages import Frame, Joints
-from pipeline.sources.tf import TfBuffer
+from pipeline.sources.tf import TfBuffer, skeleton_at
 
 log = logging.getLogger("handtrack.skeleton")
 
@@ -88,8 +88,6 @@ class SkeletonNode:
             self._ext = None
 
     def _external(self, cfg: Config, frame: Frame) -> np.ndarray:
-        from pipeline.sources.rosbag import skeleton_at
-
         sc = cfg.skeleton
         if self._ext is None or (self._ext.url, self._ext.topic) != (sc.rosbridge_url, sc.tf_topic):
             self.close()

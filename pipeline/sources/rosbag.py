@@ -20,7 +20,7 @@ import numpy as np
 
 from pipeline.config import JOINT_NAMES, Config
 from pipeline.recording import Recording, RecordingError
-from pipeline.sources.tf import TfBuffer, matrix_to_quat
+from pipeline.sources.tf import TfBuffer, matrix_to_quat, skeleton_at
 
 PAIR_TOLERANCE_S = 0.02
 OPTICAL_FROM_LINK = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])  # REP 103
@@ -124,35 +124,6 @@ def _open(path: Path) -> Any:
     except (AnyReaderError, Exception) as exc:  # rosbags raises several kinds on a broken file
         raise BagError(f"{path}: not a readable ROS bag ({type(exc).__name__}: {exc})") from None
     return reader
-
-
-def skeleton_at(tf: TfBuffer, t: float, camera_frame: str, pattern: str, robot: np.ndarray) -> np.ndarray:
-    """The 15 joints (NaN where unknown) of the tracked user nearest the robot, in ``camera_frame``."""
-    users: set[str] = set()
-    rx = re.compile("^" + re.escape(pattern).replace(r"\{joint\}", "(?P<j>[a-z_]+)")
-                    .replace(r"\{user\}", "(?P<u>[0-9]+)") + "$")
-    for f in tf.frames():
-        m = rx.match(f)
-        if m and m.group("j") in JOINT_NAMES:
-            users.add(m.group("u"))
-    best: np.ndarray | None = None
-    best_d = np.inf
-    for user in sorted(users):
-        joints = np.full((15, 3), np.nan)
-        for i, name in enumerate(JOINT_NAMES):
-            p = tf.point(camera_frame, pattern.format(joint=name, user=user), t)
-            if p is not None:
-                joints[i] = p
-        anchor = joints[JOINT_NAMES.index("torso")]
-        if not np.isfinite(anchor).all():
-            finite = joints[np.isfinite(joints).all(axis=1)]
-            if not len(finite):
-                continue
-            anchor = finite.mean(axis=0)
-        d = float(np.linalg.norm(anchor - robot))
-        if d < best_d:
-            best, best_d = joints, d
-    return best if best is not None else np.full((15, 3), np.nan)
 
 
 def load_bag(path: str | Path, cfg: Config, progress: Callable[[int, int], None] | None = None) -> Recording:

@@ -10,10 +10,13 @@ from __future__ import annotations
 
 import bisect
 import itertools
+import re
 from collections import defaultdict, deque
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from pipeline.config import JOINT_NAMES
 
 
 def quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
@@ -135,3 +138,32 @@ class TfBuffer:
         """The origin of ``source`` expressed in ``target`` (a joint's position), or None."""
         m = self.lookup(target, source, time_s)
         return None if m is None else m[:3, 3].copy()
+
+
+def skeleton_at(tf: TfBuffer, t: float, camera_frame: str, pattern: str, robot: np.ndarray) -> np.ndarray:
+    """The 15 joints (NaN where unknown) of the tracked user nearest the robot, in ``camera_frame``."""
+    users: set[str] = set()
+    rx = re.compile("^" + re.escape(pattern).replace(r"\{joint\}", "(?P<j>[a-z_]+)")
+                    .replace(r"\{user\}", "(?P<u>[0-9]+)") + "$")
+    for f in tf.frames():
+        m = rx.match(f)
+        if m and m.group("j") in JOINT_NAMES:
+            users.add(m.group("u"))
+    best: np.ndarray | None = None
+    best_d = np.inf
+    for user in sorted(users):
+        joints = np.full((15, 3), np.nan)
+        for i, name in enumerate(JOINT_NAMES):
+            p = tf.point(camera_frame, pattern.format(joint=name, user=user), t)
+            if p is not None:
+                joints[i] = p
+        anchor = joints[JOINT_NAMES.index("torso")]
+        if not np.isfinite(anchor).all():
+            finite = joints[np.isfinite(joints).all(axis=1)]
+            if not len(finite):
+                continue
+            anchor = finite.mean(axis=0)
+        d = float(np.linalg.norm(anchor - robot))
+        if d < best_d:
+            best, best_d = joints, d
+    return best if best is not None else np.full((15, 3), np.nan)

@@ -15,7 +15,7 @@ from pipeline.offline import track_async
 from pipeline.recording import Recording
 from pipeline.sources.rosbag import BagError, load_bag, write_bag
 from pipeline.sources.synthetic import synth_recording
-from pipeline.sources.tf import TfBuffer, matrix_to_quat, quat_to_matrix
+from pipeline.sources.tf import TfBuffer, matrix_to_quat, quat_to_matrix, skeleton_at
 
 
 @pytest.fixture(scope="module")
@@ -60,8 +60,6 @@ def test_tracked_user_is_the_one_nearest_the_robot() -> None:
     tf.add("camera_rgb_optical_frame", "torso_1", 0.0, (0.0, 0.0, 3.0), (0, 0, 0, 1))
     tf.add("camera_rgb_optical_frame", "torso_2", 0.0, (0.3, 0.2, 1.2), (0, 0, 0, 1))
     tf.add("camera_rgb_optical_frame", "left_hand_2", 0.0, (0.4, 0.3, 1.0), (0, 0, 0, 1))
-    from pipeline.sources.rosbag import skeleton_at
-
     j = skeleton_at(tf, 0.0, "camera_rgb_optical_frame", "{joint}_{user}", np.array([0.5, 0.46, 0.49]))
     assert np.allclose(j[2], [0.3, 0.2, 1.2]) and np.allclose(j[5], [0.4, 0.3, 1.0]) and np.isnan(j[0]).all()
 
