@@ -17,7 +17,7 @@ import numpy as np
 import yaml
 
 
-def _free_port() -> int:
+def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
@@ -50,7 +50,7 @@ def measure_latency(clients: tuple[int, ...] = (1, 50), seconds: float = 5.0,
     """p50/p99 latency (ms) per client count, on the synthetic scene at 30 Hz."""
     import httpx
 
-    port = _free_port()
+    port = free_port()
     with tempfile.TemporaryDirectory() as tmp:
         cfg_path = Path(tmp) / "config.yaml"
         cfg_path.write_text(yaml.safe_dump(config or {}))

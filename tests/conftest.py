@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -20,6 +20,7 @@ import yaml
 from pipeline.config import JOINT_NAMES, Config
 from pipeline.messages import Frame
 from pipeline.sources.scenes import SyntheticScene
+from server.latency import free_port
 
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "artifacts"
@@ -46,10 +47,13 @@ def reach_frame(scene_vga: SyntheticScene) -> Frame:
     return scene_vga.render(75)
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+async def until(pred: Any, timeout_s: float = 5.0) -> None:
+    """Wait (on the event loop) until ``pred()`` holds; fail after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while not pred():
+        if time.monotonic() > deadline:
+            raise AssertionError("condition not reached")
+        await asyncio.sleep(0.02)
 
 
 class ServerProcess:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import socket
 import threading
 import time
 from typing import Any
@@ -17,15 +16,10 @@ from pipeline.config import JOINT_NAMES, Config, apply_patch
 from pipeline.graph import build_graph
 from pipeline.sources.rosbag import OPTICAL_FROM_LINK
 from pipeline.sources.tf import matrix_to_quat
+from tests.conftest import free_port, until
 
 HEAD = JOINT_NAMES.index("head")
 HEAD_IN_CAMERA = np.array([0.1, -0.3, 1.8])
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def tf_message(t: float) -> dict[str, Any]:
@@ -86,16 +80,8 @@ class FakeRosbridge:
         self.subscribed.clear()
 
 
-async def _until(pred: Any, timeout_s: float) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not pred():
-        if time.monotonic() > deadline:
-            raise AssertionError("condition not reached")
-        await asyncio.sleep(0.05)
-
-
 async def test_joints_come_from_the_external_tracker_and_survive_a_restart() -> None:
-    port = _free_port()
+    port = free_port()
     bridge = FakeRosbridge(port)
     bridge.start()
     cfg = apply_patch(Config(), {"source": {"resolution": "qvga"},
@@ -107,11 +93,11 @@ async def test_joints_come_from_the_external_tracker_and_survive_a_restart() -> 
                 j = g.slots["joints"].value
                 return None if j is None else j.positions_m[HEAD]
 
-            await _until(lambda: head() is not None and np.isfinite(head()).all(), 20)
+            await until(lambda: head() is not None and np.isfinite(head()).all(), 20)
             assert np.allclose(head(), HEAD_IN_CAMERA, atol=1e-6)  # composed into the optical frame
             bridge.stop()
-            await _until(lambda: head() is not None and not np.isfinite(head()).all(), 10)  # gone: NaN, not stale
+            await until(lambda: head() is not None and not np.isfinite(head()).all(), 10)  # gone: NaN, not stale
             bridge.start()
-            await _until(lambda: head() is not None and np.isfinite(head()).all(), 30)  # reconnected
+            await until(lambda: head() is not None and np.isfinite(head()).all(), 30)  # reconnected
     finally:
         bridge.stop()

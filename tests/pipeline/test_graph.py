@@ -5,7 +5,6 @@ from __future__ import annotations
 import asyncio
 import json
 import time
-from collections.abc import Callable
 
 import pytest
 
@@ -15,6 +14,7 @@ from pipeline.graph import build_graph
 from pipeline.messages import Frame
 from pipeline.skin.node import SkinNode
 from pipeline.sources.scenes import SyntheticScene
+from tests.conftest import until
 
 CFG = apply_patch(Config(), {"source": {"resolution": "qvga"}, "health": {"wait_timeout_s": 0.3}})
 
@@ -47,14 +47,6 @@ class ControlledSource:
             raise OSError("device unplugged")
         self.i += 1
         return self.scene.render(self.i, stamp_s=time.time())
-
-
-async def until(pred: Callable[[], bool], timeout_s: float = 5.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not pred():
-        if time.monotonic() > deadline:
-            raise AssertionError("condition not reached")
-        await asyncio.sleep(0.02)
 
 
 async def test_tracks_then_waits_when_the_source_stalls_then_recovers() -> None:
