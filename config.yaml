@@ -37,6 +37,7 @@ robot:
 skin:
   color_space: ycbcr        # ycbcr | hsv | normrg | combined (skin where all of `combined` agree)
   combined: [ycbcr, hsv, normrg]
+  white_balance: none       # none | grey_world: take the light's colour cast off before the colour test
   depth_first: true         # depth segmentation before colour (false: colour every pixel first, slow)
   stride: 2                 # sample every n-th pixel (at 640 px width; scaled with the width)
   depth:                    # depth segmentation, done first: only this band is colour-tested
@@ -74,8 +75,7 @@ skin:
     voxel_m: 0.015
     tolerance_m: 0.03
     min_points: 30          # cluster sizes count sampled points (see stride)
-    max_points: 50000
-    max_extent_m: 0.35      # wider clusters are no hand (boxes, floor, walls)
+    max_points: 50000       # a region is not yet a hand: see hand: below
   palm_offset_m: 0.025      # palm centre lies this far behind the visible skin, along the ray
 
 face:
@@ -92,6 +92,27 @@ face:
     min_face_m: 0.12        # smallest face searched, metres at the head's distance
     max_age_s: 1.0          # oldest detection still used
     overlap: 0.3            # a skin cluster this much inside a face box is removed
+  head:                     # heads from depth and shape: faces removed with no /head and no detector
+    enabled: true
+    min_width_m: 0.115      # a face's silhouette width at its centre, narrowest ...
+    max_width_m: 0.28       # ... and widest
+    shoulders_ratio: 1.6    # the silhouette a head's height below is this much wider (the shoulders)
+    layer_m: 0.15           # depth of the silhouette layer around the blob
+
+hand:                       # what a hand candidate must look like, and how the followed hand keeps its identity
+  min_size_m: 0.04          # shorter candidates are noise
+  max_size_m: 0.20          # longer skin regions (bare forearm, skin-coloured sleeve or shirt) are split at their tips
+  min_width_m: 0.03         # narrower: a sliver (a box's top seen edge-on), not a hand
+  max_width_m: 0.17         # wider: a face, a box face, a torso
+  length_m: 0.16            # how much of an extremity, from its tip, is the hand
+  limb_width_m: 0.15        # behind a hand there is a limb narrower than this, not a wider surface
+  flat_ratio: 0.18          # thickness (noise removed) below this share of the width: flat (box face, sheet, wall)
+  arm_gate_m: 0.18          # with a healthy skeleton: farther than this from both hand joints is not a hand
+  acquire_frames: 2         # no followed hand: a candidate seen this many frames in a row (at once if the skeleton agrees)
+  confirm_frames: 3         # a candidate away from the followed hand must be seen this many times to take over
+  gate_m: 0.10              # a candidate this near the prediction (plus 3 sigma) is the followed hand
+  switch_margin_m: 0.03     # a confirmed hand nearer the robot by more than this takes over
+  border_px: 2              # touching the image border: cut, its size is a lower bound
 
 track:                      # Kalman filter on the skin hand and the search region it predicts
   kalman: true

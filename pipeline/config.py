@@ -162,8 +162,6 @@ class ClusterConfig(_Model):
     tolerance_m: float = Field(0.03, gt=0.0, le=0.5, description="Euclidean cluster tolerance")
     min_points: int = Field(30, ge=1, le=10_000_000, description="smallest cluster kept (sampled points)")
     max_points: int = Field(50_000, ge=1, le=10_000_000, description="largest cluster kept (sampled points)")
-    max_extent_m: float = Field(0.35, gt=0.0, le=10.0, description="clusters wider than this (robust extent) "
-                                "are no hand: boxes, floor, walls")
 
     @model_validator(mode="after")
     def _min_below_max(self) -> ClusterConfig:
@@ -180,6 +178,9 @@ class SkinConfig(_Model):
         "ycbcr", description="skin colour space; combined: skin where every space in `combined` agrees")
     combined: tuple[ColourSpace, ...] = Field(("ycbcr", "hsv", "normrg"), min_length=1,
                                               description="spaces that must agree for color_space=combined")
+    white_balance: Literal["none", "grey_world"] = Field("none", description="take the light's colour cast "
+                                                         "off before the colour test: none, or grey_world "
+                                                         "(shades of grey, p = 6, over the whole frame)")
     depth_first: bool = Field(True, description="depth segmentation before the colour test (false: the "
                               "original's slow path, colour on every pixel first; for benchmarks)")
     stride: int = Field(2, ge=1, le=8, description="pixel sampling step at 640 px width, scaled to the frame "
@@ -205,6 +206,26 @@ class DetectorConfig(_Model):
     overlap: float = Field(0.3, gt=0.0, le=1.0, description="cluster removed when this share of it is in a face box")
 
 
+class HeadFinderConfig(_Model):
+    """The head from depth and shape, for when there is no /head and no detector sees the face."""
+
+    enabled: bool = Field(True, description="find heads as head-sized skin blobs on top of a silhouette "
+                          "(nothing of the same depth above, shoulders below), keep them as tracks, remove them")
+    min_width_m: float = Field(0.115, gt=0.0, le=1.0, description="narrowest face (silhouette width at the "
+                               "blob's centre)")
+    max_width_m: float = Field(0.28, gt=0.0, le=2.0, description="widest face")
+    shoulders_ratio: float = Field(1.6, ge=1.0, le=10.0, description="the silhouette below the head (shoulders) "
+                                   "is at least this many times wider than the face")
+    layer_m: float = Field(0.15, gt=0.0, le=1.0, description="depth of the silhouette layer around the blob "
+                           "(what lies farther or nearer is another surface)")
+
+    @model_validator(mode="after")
+    def _widths(self) -> HeadFinderConfig:
+        if not self.min_width_m < self.max_width_m:
+            raise ValueError(f"min_width_m ({self.min_width_m}) must be below max_width_m ({self.max_width_m})")
+        return self
+
+
 class FaceConfig(_Model):
     remove_near_head: bool = Field(True, description="drop skin points near the /head joint (or the last face seen)")
     radius_m: float = Field(0.16, ge=0.0, le=1.0, description="radius around /head that is removed")
@@ -213,6 +234,46 @@ class FaceConfig(_Model):
                               "(the hand is expected in front)")
     behind_margin_m: float = Field(0.3, ge=0.0, le=5.0, description="how far behind the face skin is still kept")
     detector: DetectorConfig = DetectorConfig()
+    head: HeadFinderConfig = HeadFinderConfig()
+
+
+class HandConfig(_Model):
+    """What a hand candidate must look like, and how the followed hand keeps its identity."""
+
+    min_size_m: float = Field(0.04, gt=0.0, le=1.0, description="smaller candidates (longest axis) are noise")
+    max_size_m: float = Field(0.20, gt=0.0, le=2.0, description="a skin region longer than this is more than "
+                              "a hand (a bare forearm, a skin-coloured sleeve or shirt): the hand is sought at "
+                              "its extremities")
+    min_width_m: float = Field(0.03, gt=0.0, le=1.0, description="a candidate narrower than this (second axis) "
+                               "is a sliver (the top of a box seen edge-on, a pole), not a hand")
+    max_width_m: float = Field(0.17, gt=0.0, le=2.0, description="a candidate wider than this (second axis) "
+                               "is not a hand: a face, a box face, a torso")
+    length_m: float = Field(0.16, gt=0.0, le=1.0, description="how much of an extremity, from its tip, is "
+                            "taken as the hand (an adult hand with its fingers)")
+    limb_width_m: float = Field(0.15, gt=0.0, le=1.0, description="an extremity narrower than this behind the "
+                                "hand is a limb; wider, it is the edge of a surface (a torso, a box), not a hand")
+    flat_ratio: float = Field(0.18, ge=0.0, le=1.0, description="a candidate whose thickness (after the sensor "
+                              "noise) is below this share of its width is flat: a box face, a sheet, a wall")
+    arm_gate_m: float = Field(0.18, gt=0.0, le=5.0, description="with a healthy skeleton, a candidate farther "
+                              "than this from the end of both arms (the hand joint; within a forearm of the elbow "
+                              "when the tracker put the hand there) is not a hand")
+    acquire_frames: int = Field(2, ge=1, le=100, description="with no followed hand, a candidate is followed "
+                                "after this many frames in a row (at once when a healthy skeleton hand agrees)")
+    confirm_frames: int = Field(3, ge=1, le=100, description="a candidate away from the followed hand must be "
+                                "seen in this many searches before it can take over")
+    gate_m: float = Field(0.10, gt=0.0, le=2.0, description="a candidate within this (plus 3 predicted "
+                          "standard deviations) of the followed hand's prediction is that hand")
+    switch_margin_m: float = Field(0.03, ge=0.0, le=2.0, description="a confirmed candidate nearer the robot by "
+                                   "more than this takes over from the followed hand")
+    border_px: int = Field(2, ge=0, le=100, description="a candidate this close to the image border is cut by "
+                           "it: what is seen of it is the least it measures, so one that already reaches 60 % of a "
+                           "hand's length is not a hand, and any other needs full confirmation to be taken up")
+
+    @model_validator(mode="after")
+    def _sizes(self) -> HandConfig:
+        if not self.min_size_m < self.max_size_m:
+            raise ValueError(f"min_size_m ({self.min_size_m}) must be below max_size_m ({self.max_size_m})")
+        return self
 
 
 class TrackConfig(_Model):
@@ -291,6 +352,7 @@ class Config(_Model):
     robot: RobotConfig = RobotConfig()
     skin: SkinConfig = SkinConfig()
     face: FaceConfig = FaceConfig()
+    hand: HandConfig = HandConfig()
     track: TrackConfig = TrackConfig()
     skeleton: SkeletonConfig = SkeletonConfig()
     selector: SelectorConfig = SelectorConfig()

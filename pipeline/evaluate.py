@@ -289,30 +289,58 @@ def plot(traces: Sequence[Trace], out: Path) -> list[Path]:
 
 
 def write_report(rows: Sequence[Row], traces: Sequence[Trace], out: Path, elapsed_s: float,
-                 config: Config) -> None:
+                 config: Config, random: dict[str, Any] | None = None) -> None:
     out.mkdir(parents=True, exist_ok=True)
     info = machine()
-    data = {"machine": info, "elapsed_s": round(elapsed_s, 1), "rows": [asdict(r) | {"met": r.met} for r in rows],
-            "config": config.model_dump(mode="json")}
+    data: dict[str, Any] = {"machine": info, "elapsed_s": round(elapsed_s, 1),
+                            "rows": [asdict(r) | {"met": r.met} for r in rows],
+                            "config": config.model_dump(mode="json")}
+    if random is not None:
+        data["random"] = random
     (out / "report.json").write_text(json.dumps(data, indent=2, allow_nan=True))
-    missed = [r for r in rows if not r.met]
-    md = [f"# handtrack evaluation\n\n{len(rows)} rows, {rows[0].frames if rows else 0} frames x "
-          f"{rows[0].seeds if rows else 0} seeds per scenario, on {info['cpu']} ({info['cores']} cores), "
-          f"{elapsed_s:.0f} s.\n", table(rows), ""]
-    md.append("All targets met." if not missed else
-              f"Targets missed in {len(missed)} rows: " + ", ".join(f"{r.scenario}/{r.selector}" for r in missed))
-    md += ["", *[f"![{p.stem}]({p.name})" for p in plot(traces, out)]]
+    md = [f"# handtrack evaluation\n\nOn {info['cpu']} ({info['cores']} cores), {elapsed_s:.0f} s.\n"]
+    if rows:
+        missed = [r for r in rows if not r.met]
+        md += [f"## Named scenarios ({rows[0].frames} frames x {rows[0].seeds} seeds per scenario)\n", table(rows), ""]
+        md.append("All targets met." if not missed else
+                  f"Targets missed in {len(missed)} rows: " + ", ".join(f"{r.scenario}/{r.selector}" for r in missed))
+    if random is not None:
+        from pipeline.suite import markdown
+
+        md += ["", markdown(random)]
+    if rows:
+        md += ["", *[f"![{p.stem}]({p.name})" for p in plot(traces, out)]]
     (out / "report.md").write_text("\n".join(md) + "\n")
 
 
-def run_eval(scenarios: str, frames: int, seeds: int, config: Config, report: Path | None,
-             progress: Callable[[str], None] | None = None) -> list[Row]:
-    names = list(SCENARIOS) if scenarios == "all" else [s.strip() for s in scenarios.split(",") if s.strip()]
+def run_eval(scenarios: str, frames: int | None, seeds: int, config: Config, report: Path | None,
+             progress: Callable[[str], None] | None = None, random_episodes: int | None = None,
+             random_seed: int = 0, jobs: int | None = None,
+             only: Sequence[int] | None = None) -> tuple[list[Row], dict[str, Any] | None]:
+    """The named scenarios (``scenarios``: all, none or a comma-separated list) and, with
+    ``random_episodes``, the random suite; writes the report when ``report`` is given."""
+    names = [] if scenarios == "none" else list(SCENARIOS) if scenarios == "all" else [
+        s.strip() for s in scenarios.split(",") if s.strip()]
     unknown = [s for s in names if s not in SCENARIOS]
     if unknown:
         raise ValueError(f"unknown scenario(s) {', '.join(unknown)}; one of {', '.join(SCENARIOS)}")
     t0 = time.perf_counter()
-    rows, traces = evaluate(names, frames, seeds, config, progress=progress)
+    rows: list[Row] = []
+    traces: list[Trace] = []
+    done = 0
+    if names:
+        rows, traces = evaluate(names, frames or 300, seeds, config, progress=progress)
+        done = len(names) * seeds
+    random = None
+    if random_episodes:
+        from pipeline.suite import run_suite
+
+        def step(text: str) -> None:
+            if progress is not None:
+                k = int(text.split("/", 1)[0])
+                progress(f"{done + k}/{done + random_episodes} random episodes")
+
+        random, _ = run_suite(random_episodes, random_seed, frames or 90, config, jobs=jobs, progress=step, only=only)
     if report is not None:
-        write_report(rows, traces, report, time.perf_counter() - t0, config)
-    return rows
+        write_report(rows, traces, report, time.perf_counter() - t0, config, random)
+    return rows, random

@@ -64,14 +64,31 @@ class Joints:
         return vec3(self.positions_m[index])
 
 
+CandidateStatus = Literal["followed", "hand", "rejected"]
+
+
 @dataclass(frozen=True)
-class Cluster:
-    """One skin blob: its palm-centre estimate, size and image bounding box (u0, v0, u1, v1)."""
+class Candidate:
+    """One hand hypothesis of a frame: its palm-centre estimate, evidence and verdict.
+
+    ``status``: ``followed`` (published as ``/object``), ``hand`` (a confirmed hand that is not the
+    followed one, e.g. the other hand) or ``rejected``, with ``reason``: ``face``, ``flat``, ``too
+    big``, ``too small``, ``not on an arm``, ``cut by the image border`` or ``new and unconfirmed``.
+    ``score`` (0-1) is how hand-like its evidence is; ``size_m`` its extents along its principal axes;
+    ``extremity`` whether it is the tip of a larger skin region (a bare forearm, a skin-coloured sleeve).
+    """
 
     position_m: Vec3
     points: int
     bbox_px: tuple[int, int, int, int]
     distance_to_robot_m: float
+    size_m: Vec3 = (0.0, 0.0, 0.0)
+    status: CandidateStatus = "rejected"
+    reason: str | None = None
+    score: float = 0.0
+    track: int | None = None
+    extremity: bool = False
+    arm_distance_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -81,7 +98,7 @@ class SkinResult:
     seq: int
     stamp_s: float
     object_m: Vec3 | None
-    clusters: tuple[Cluster, ...] = ()
+    candidates: tuple[Candidate, ...] = ()
     skin_points: int = 0
     depth_points: int = 0
     face_removed_points: int = 0
@@ -91,7 +108,8 @@ class SkinResult:
     covariance_m2: tuple[float, ...] | None = None  # its 3x3 position covariance, row-major
     roi_px: tuple[int, int, int, int] | None = None  # search region (u0, v0, u1, v1); None = full frame
     searched_px: int = 0  # pixels the depth band was taken from
-    removed_clusters: int = 0  # clusters dropped as faces (detector boxes) or as too big
+    removed_clusters: int = 0  # candidates rejected (face, flat, too big, ...)
+    heads_m: tuple[Vec3, ...] = ()  # every head removed from the skin points this frame
 
 
 @dataclass(frozen=True)

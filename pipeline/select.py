@@ -27,9 +27,10 @@ def distance(a: Vec3, b: Vec3) -> float:
 
 
 def skeleton_hand(joints: Joints | None, which: str, robot_m: Vec3,
-                  exclude: frozenset[int] = frozenset()) -> Vec3 | None:
-    """The skeleton hand to compare: fixed side, or (``nearest``) the hand nearest the robot.
-    Joints in ``exclude`` (frozen ones) count as missing."""
+                  exclude: frozenset[int] = frozenset(), near: Vec3 | None = None) -> Vec3 | None:
+    """The skeleton hand to compare: fixed side, or (``nearest``) the hand of the same arm as the skin
+    hand ``near`` (the skeleton hand nearest it), else the one nearest the robot. Joints in
+    ``exclude`` (frozen ones) count as missing."""
     if joints is None:
         return None
     left = None if LEFT_HAND in exclude else joints.get(LEFT_HAND)
@@ -39,7 +40,8 @@ def skeleton_hand(joints: Joints | None, which: str, robot_m: Vec3,
     if which == "right":
         return right
     hands = [h for h in (left, right) if h is not None]
-    return min(hands, key=lambda h: distance(h, robot_m)) if hands else None
+    ref = robot_m if near is None else near
+    return min(hands, key=lambda h: distance(h, ref)) if hands else None
 
 
 def prox(skin: Vec3 | None, skeleton: Vec3 | None, switch_distance_m: float) -> tuple[Vec3 | None, HandSource | None]:
@@ -114,7 +116,10 @@ class SelectorNode:
         sel = cfg.selector
         fresh = joints is not None and abs(skin.stamp_s - joints.stamp_s) <= sel.skeleton_max_age_s
         frozen = self._frozen.update(joints if fresh else None, sel.frozen_frames)
-        skel = skeleton_hand(joints, cfg.skeleton.hand, cfg.robot.position_m, frozen) if fresh else None
+        # The 10 cm rule compares the skin hand (this frame's, else the last one) with the skeleton hand
+        # of the same arm: the other hand of a healthy skeleton is no evidence against it.
+        near = skin.object_m if skin.object_m is not None else (self._last_skin[0] if self._last_skin else None)
+        skel = skeleton_hand(joints, cfg.skeleton.hand, cfg.robot.position_m, frozen, near) if fresh else None
         if self._window.maxlen != sel.fusion.window:
             self._window = deque(self._window, maxlen=sel.fusion.window)
         if skin.object_m is not None:

@@ -70,10 +70,21 @@ def cmd_synth(args: argparse.Namespace) -> int:
 
     cfg = _load(args.config)
     t0 = time.perf_counter()
-    rec = synth_recording(args.scenario, args.frames, args.seed, args.resolution, cfg.source.fps,
-                          cfg.robot.position_m)
+    if args.episode is not None:
+        from pipeline.recording import Recording
+        from pipeline.sources.episodes import Episode
+
+        ep = Episode(args.seed, args.episode, args.resolution, cfg.source.fps)
+        rec = Recording.from_frames([ep.render(i)[0] for i in range(args.frames)])
+        robot = ", ".join(f"{v:.3f}" for v in ep.robot_c)
+        drawn = ", ".join(f"{k}={v}" for k, v in ep.conditions.items())
+        what = f"random episode {args.episode} (seed {args.seed}; robot.position_m [{robot}]; {drawn})"
+    else:
+        rec = synth_recording(args.scenario, args.frames, args.seed, args.resolution, cfg.source.fps,
+                              cfg.robot.position_m)
+        what = f"'{args.scenario}' (seed {args.seed})"
     save_recording(rec, args.out)
-    print(f"handtrack: {len(rec)} {args.resolution} frames of '{args.scenario}' (seed {args.seed}) -> {args.out} "
+    print(f"handtrack: {len(rec)} {args.resolution} frames of {what} -> {args.out} "
           f"in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return 0
 
@@ -106,22 +117,38 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from pipeline.evaluate import run_eval, table
 
     cfg = _load(args.config)
-    n = len(SCENARIOS) if args.scenarios == "all" else len([s for s in args.scenarios.split(",") if s.strip()])
-    bar = Progress(n * args.seeds)
+    scenarios = args.scenarios or ("none" if args.random else "all")
+    n = 0 if scenarios == "none" else len(SCENARIOS) if scenarios == "all" else len(
+        [s for s in scenarios.split(",") if s.strip()])
+    bar = Progress(n * args.seeds + (args.random or 0))
+    only = [int(x) for x in args.episodes.split(",")] if args.episodes else None
     try:
-        rows = run_eval(args.scenarios, args.frames, args.seeds, cfg, Path(args.report) if args.report else None,
-                        progress=bar)
+        rows, random = run_eval(scenarios, args.frames, args.seeds, cfg, Path(args.report) if args.report else None,
+                                progress=bar, random_episodes=args.random, random_seed=args.seed,
+                                jobs=args.jobs, only=only)
     except ValueError as exc:
         bar.close()
         print(f"handtrack: error: {exc}", file=sys.stderr)
         return 2
     bar.close()
-    print(table(rows))
+    if rows:
+        print(table(rows))
     missed = [r for r in rows if not r.met]
+    if random is not None:
+        from pipeline.suite import markdown
+
+        print(markdown(random).split("### By condition")[0].rstrip())
     if args.report:
-        print(f"\nreport: {args.report}/report.md, report.json and one PNG per scenario", file=sys.stderr)
-    print(f"targets: {len(rows) - len(missed)}/{len(rows)} rows met" +
-          (": missed " + ", ".join(f"{r.scenario}/{r.selector}" for r in missed) if missed else ""), file=sys.stderr)
+        print(f"\nreport: {args.report}/report.md and report.json" + (", one PNG per scenario" if rows else ""),
+              file=sys.stderr)
+    if rows:
+        print(f"targets: {len(rows) - len(missed)}/{len(rows)} rows met" +
+              (": missed " + ", ".join(f"{r.scenario}/{r.selector}" for r in missed) if missed else ""),
+              file=sys.stderr)
+    if random is not None:
+        miss = [t for t in random["targets"] if t["met"] is False]
+        print(f"random suite: {len(random['targets']) - len(miss)}/{len(random['targets'])} targets met" +
+              (": missed " + ", ".join(t["metric"] for t in miss) if miss else ""), file=sys.stderr)
     return 0
 
 
@@ -212,6 +239,7 @@ def parser() -> argparse.ArgumentParser:
 
     y = sub.add_parser("synth", help="write a synthetic recording with ground truth")
     y.add_argument("--scenario", default="handover", choices=list(SCENARIOS))
+    y.add_argument("--episode", type=int, default=None, help="a random-suite episode instead (with --seed)")
     y.add_argument("--frames", type=_positive, default=150)
     y.add_argument("--seed", type=int, default=0)
     y.add_argument("--resolution", default="vga", choices=["vga", "qvga"])
@@ -220,9 +248,16 @@ def parser() -> argparse.ArgumentParser:
     y.set_defaults(fn=cmd_synth)
 
     e = sub.add_parser("eval", help="score the graph on the synthetic scenarios against ground truth")
-    e.add_argument("--scenarios", default="all", help="all, or a comma-separated list")
-    e.add_argument("--frames", type=_positive, default=300, help="frames per scenario and seed")
+    e.add_argument("--scenarios", default=None, help="all (the default without --random), none, or a "
+                   "comma-separated list")
+    e.add_argument("--frames", type=_positive, default=None, help="frames per scenario and seed (300), or per "
+                   "random episode (90)")
     e.add_argument("--seeds", type=_positive, default=3, help="seeds 0..K-1 per scenario")
+    e.add_argument("--random", type=_positive, default=None, metavar="N",
+                   help="also score N random episodes (the random scene suite)")
+    e.add_argument("--seed", type=int, default=0, help="seed of the random suite")
+    e.add_argument("--episodes", default=None, help="only these random episodes (comma-separated indices)")
+    e.add_argument("--jobs", type=_positive, default=None, help="processes for the random suite (default: cores)")
     e.add_argument("--config", help="config file")
     e.add_argument("--report", help="directory for report.json, report.md and the plots")
     e.set_defaults(fn=cmd_eval)

@@ -5,7 +5,8 @@
 const $ = (id) => document.getElementById(id);
 const fmt = (v, d = 3) => (v === null || v === undefined || Number.isNaN(v) ? "–" : Number(v).toFixed(d));
 const css = getComputedStyle(document.documentElement);
-const COLOR = Object.fromEntries(["skin", "skelhand", "selected", "clusters", "roi", "face", "skeleton", "mask"]
+const COLOR = Object.fromEntries(["skin", "skelhand", "selected", "clusters", "rejected", "roi", "face", "skeleton",
+  "mask"]
   .map((k) => [k, css.getPropertyValue("--" + k).trim()]));
 const WINDOW_S = 30;
 const wsBase = `${location.protocol === "https:" ? "wss:" : "ws:"}//${location.host}`;
@@ -96,9 +97,27 @@ async function onView(v) {
   drawView(v);
   const wrap = $("view-wrap");
   wrap.dataset.seq = v.seq;
-  wrap.dataset.clusters = v.overlays.clusters.length;
+  const cands = v.overlays.candidates;
+  wrap.dataset.clusters = cands.length;
   wrap.dataset.joints = Object.keys(v.overlays.joints).length;
-  $("view-info").textContent = `frame ${v.seq} · ${v.overlays.clusters.length} skin clusters`;
+  const rejected = cands.filter((c) => c.status === "rejected").length;
+  $("view-info").textContent = `frame ${v.seq} · ${cands.length} hand candidates, ${rejected} rejected`;
+  candidateTable(cands);
+}
+
+// One row per hand candidate: what it is, how hand-like, and for a rejected one, why.
+function candidateTable(cands) {
+  const body = $("candidates").querySelector("tbody");
+  const rows = cands.slice().sort((a, b) => b.score - a.score).map((c) => {
+    const tr = document.createElement("tr");
+    tr.className = "cand " + c.status;
+    const cells = [c.status, c.reason || (c.status === "followed" ? "published as /object" : "confirmed hand"),
+      fmt(c.score, 2), `${fmt(c.size_cm[0], 0)}×${fmt(c.size_cm[1], 0)}`, fmt(c.robot_cm, 0),
+      c.arm_cm === null ? "–" : fmt(c.arm_cm, 0), c.track === null ? "–" : c.track, c.extremity ? "tip" : "whole"];
+    for (const v of cells) { const td = document.createElement("td"); td.textContent = v; tr.appendChild(td); }
+    return tr;
+  });
+  body.replaceChildren(...rows);
 }
 
 function ring(ctx, p, r, color, width) {
@@ -127,15 +146,24 @@ function drawView(v) {
       ctx.beginPath(); ctx.arc(ov.face_region.centre[0], ov.face_region.centre[1], ov.face_region.radius, 0, 2 * Math.PI);
       ctx.stroke();
     }
+    for (const h of ov.heads) {
+      ctx.beginPath(); ctx.arc(h.centre[0], h.centre[1], h.radius, 0, 2 * Math.PI); ctx.stroke();
+    }
     for (const b of ov.face_boxes) { ctx.strokeRect(b[0], b[1], b[2] - b[0], b[3] - b[1]); }
   }
   if (overlays.clusters) {
-    for (const cl of ov.clusters) {
+    for (const cl of ov.candidates) {
       const [u0, v0, u1, v1] = cl.bbox;
-      ctx.lineWidth = cl.chosen ? 2.5 : 1.5; ctx.strokeStyle = COLOR.clusters;
+      const rejected = cl.status === "rejected";
+      const color = rejected ? COLOR.rejected : cl.status === "followed" ? COLOR.selected : COLOR.clusters;
+      ctx.setLineDash(rejected ? [4, 3] : []);
+      ctx.lineWidth = cl.status === "followed" ? 2.5 : 1.5; ctx.strokeStyle = color;
       ctx.strokeRect(u0 - 2, v0 - 2, u1 - u0 + 4, v1 - v0 + 4);
-      ctx.fillStyle = "#000a"; ctx.fillRect(u0 - 2, v0 - 15, 34, 12);
-      ctx.fillStyle = COLOR.clusters; ctx.fillText(String(cl.points), u0, v0 - 5);
+      ctx.setLineDash([]);
+      const label = rejected ? cl.reason : fmt(cl.score, 2);
+      const w = ctx.measureText(label).width + 6;
+      ctx.fillStyle = "#000a"; ctx.fillRect(u0 - 2, v0 - 15, w, 12);
+      ctx.fillStyle = color; ctx.fillText(label, u0, v0 - 5);
     }
   }
   if (overlays.skeleton) {

@@ -22,6 +22,12 @@ _OFF = 1 << (_BITS - 1)
 class Clusters:
     labels: np.ndarray  # (M,) cluster id per point, -1 where dropped (too small or too large)
     sizes: np.ndarray  # (C,) points in each kept cluster, ids 0..C-1
+    # The voxel graph behind them, for shape analysis (geodesic distances within a cluster):
+    voxel_of_point: np.ndarray | None = None  # (M,) voxel index of each point
+    centroids: np.ndarray | None = None  # (V,3) voxel centroids
+    voxel_points: np.ndarray | None = None  # (V,) points per voxel
+    voxel_label: np.ndarray | None = None  # (V,) cluster id per voxel, -1 where dropped
+    pairs: np.ndarray | None = None  # (E,2) voxel pairs within the tolerance (the graph's edges)
 
     @property
     def count(self) -> int:
@@ -53,4 +59,4 @@ def euclidean_clusters(points: np.ndarray, voxel_m: float, tolerance_m: float, m
     keep = keep[np.argsort(-sizes[keep], kind="stable")]
     remap = np.full(ncomp, -1, dtype=np.int64)
     remap[keep] = np.arange(keep.size)
-    return Clusters(remap[point_label], sizes[keep])
+    return Clusters(remap[point_label], sizes[keep], inverse, centroids, counts, remap[vox_label], pairs)

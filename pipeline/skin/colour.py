@@ -92,3 +92,22 @@ def skin_mask(pixels_rgb: np.ndarray, space: str, cfg: SkinConfig,
         r = ranges[sp] if ranges is not None and sp in ranges else config_ranges(sp, cfg)
         mask &= in_ranges(channels(pixels_rgb, sp), r)
     return mask
+
+
+def grey_world_gains(rgb: np.ndarray, step: int = 8, p: float = 6.0) -> np.ndarray:
+    """Per-channel gains that make the frame's shades-of-grey mean (Minkowski p-norm, Finlayson and
+    Trezzi 2004) neutral: a colour cast of the light is taken off before the skin test."""
+    sub = rgb[::step, ::step].reshape(-1, 3).astype(np.float32)
+    sub = sub[(sub.max(axis=1) < 250) & (sub.sum(axis=1) > 30)]  # clipped and black pixels say nothing
+    if sub.shape[0] < 50:
+        return np.ones(3, dtype=np.float32)
+    m = np.power(np.mean(np.power(sub / 255.0, p), axis=0), 1.0 / p)
+    g = m.mean() / np.maximum(m, 1e-3)
+    return np.clip(g, 0.5, 2.0).astype(np.float32)
+
+
+def balance(pixels_rgb: np.ndarray, gains: np.ndarray | None) -> np.ndarray:
+    """The (M,3) uint8 pixels with the white-balance ``gains`` applied (None: unchanged)."""
+    if gains is None:
+        return pixels_rgb
+    return np.clip(pixels_rgb.astype(np.float32) * gains, 0, 255).astype(np.uint8)

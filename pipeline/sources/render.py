@@ -35,13 +35,17 @@ def intrinsics(resolution: str) -> tuple[np.ndarray, int, int]:
     return K, w, h
 
 
-def camera_pose(tilt_deg: float = CAMERA_TILT_DEG,
-                height_m: float = CAMERA_HEIGHT_M) -> tuple[np.ndarray, np.ndarray]:
-    """Rotation (camera optical -> world) and camera centre; world: x right, y ahead, z up."""
+def camera_pose(tilt_deg: float = CAMERA_TILT_DEG, height_m: float = CAMERA_HEIGHT_M,
+                roll_deg: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation (camera optical -> world) and camera centre; world: x right, y ahead, z up.
+    The camera looks along +y, pitched down by ``tilt_deg`` and rolled by ``roll_deg`` about its axis."""
     th = math.radians(tilt_deg)
     x_c = np.array([1.0, 0.0, 0.0])
     y_c = np.array([0.0, -math.sin(th), -math.cos(th)])
     z_c = np.array([0.0, math.cos(th), -math.sin(th)])
+    if roll_deg:
+        r = math.radians(roll_deg)
+        x_c, y_c = math.cos(r) * x_c + math.sin(r) * y_c, -math.sin(r) * x_c + math.cos(r) * y_c
     return np.stack([x_c, y_c, z_c], axis=1), np.array([0.0, 0.0, height_m])
 
 
@@ -100,14 +104,32 @@ class RenderResult:
     ids: np.ndarray  # (H,W) int16 index into prims, -1 background
 
 
+@dataclass(frozen=True)
+class Room:
+    """The static room and sensor: camera pose, back wall, light and noise levels."""
+
+    camera_height_m: float = CAMERA_HEIGHT_M
+    camera_tilt_deg: float = CAMERA_TILT_DEG
+    camera_roll_deg: float = 0.0
+    wall_y_m: float = WALL_Y_M
+    wall_rgb: tuple[float, float, float] = (150.0, 160.0, 178.0)
+    floor_rgb: tuple[float, float, float] = (95.0, 98.0, 100.0)
+    light_dir: tuple[float, float, float] = (-0.25, -0.55, -1.0)  # camera frame, towards the scene
+    depth_noise: float = 1.0  # x the Kinect noise model
+    colour_noise: float = 3.0  # standard deviation, 0-255 units
+
+
 class Renderer:
     """Renders prims over a static room (floor, back wall) for one camera."""
 
     N_NOISE = 4
 
-    def __init__(self, resolution: str, seed: int):
+    def __init__(self, resolution: str, seed: int, room: Room | None = None):
+        self.room = room = room or Room()
         self.K, self.width, self.height = intrinsics(resolution)
-        self.R_wc, self.C = camera_pose()
+        self.R_wc, self.C = camera_pose(room.camera_tilt_deg, room.camera_height_m, room.camera_roll_deg)
+        light = np.asarray(room.light_dir, dtype=float)
+        self._light = light / np.linalg.norm(light)
         u, v = np.meshgrid(np.arange(self.width, dtype=np.float64), np.arange(self.height, dtype=np.float64))
         # Rays with z = 1 in the camera frame: a hit at ray parameter t has depth z = t.
         self.rays = np.stack([(u - self.K[0, 2]) / self.K[0, 0], (v - self.K[1, 2]) / self.K[1, 1],
@@ -115,8 +137,8 @@ class Renderer:
         self._bg_z, self._bg_rgb = self._background()
         rng = np.random.default_rng([seed, 7])
         shape = (self.height, self.width)
-        self._depth_noise = rng.standard_normal((self.N_NOISE, *shape), dtype=np.float32)
-        self._colour_noise = rng.normal(0, 3.0, (self.N_NOISE, *shape, 3)).astype(np.float32)
+        self._depth_noise = rng.standard_normal((self.N_NOISE, *shape), dtype=np.float32) * np.float32(room.depth_noise)
+        self._colour_noise = rng.normal(0, room.colour_noise, (self.N_NOISE, *shape, 3)).astype(np.float32)
         self._dark_holes = rng.random((self.N_NOISE, *shape), dtype=np.float32) < 0.6
 
     def to_camera(self, p_w: np.ndarray) -> np.ndarray:
@@ -133,14 +155,14 @@ class Renderer:
         d_w = self.rays @ self.R_wc.T
         with np.errstate(divide="ignore", invalid="ignore"):
             t_floor = np.where(d_w[..., 2] < 0, -self.C[2] / d_w[..., 2], np.inf)
-            t_wall = np.where(d_w[..., 1] > 0, (WALL_Y_M - self.C[1]) / d_w[..., 1], np.inf)
+            t_wall = np.where(d_w[..., 1] > 0, (self.room.wall_y_m - self.C[1]) / d_w[..., 1], np.inf)
         floor = t_floor < t_wall
         z = np.minimum(t_floor, t_wall)
         hit = self.C + d_w * z[..., None]
         rgb = np.empty((*z.shape, 3))
         checker = ((np.floor(hit[..., 0] / 0.5) + np.floor(hit[..., 1] / 0.5)) % 2)[..., None]
-        rgb[:] = np.where(floor[..., None], np.array([95.0, 98.0, 100.0]) + 20 * checker,
-                          np.array([150.0, 160.0, 178.0]) - 12 * (hit[..., 2:3] > 1.0))
+        rgb[:] = np.where(floor[..., None], np.asarray(self.room.floor_rgb) + 20 * checker,
+                          np.asarray(self.room.wall_rgb) - 12 * (hit[..., 2:3] > 1.0))
         return z, rgb.astype(np.float32)
 
     def _bbox(self, centre_c: np.ndarray, radius: float) -> tuple[int, int, int, int] | None:
@@ -156,11 +178,8 @@ class Renderer:
             return None
         return u0, v0, u1, v1
 
-    @staticmethod
-    def _shade(prim: Prim, local: np.ndarray, normal_c: np.ndarray) -> np.ndarray:
-        light = np.array([-0.25, -0.55, -1.0])
-        light /= np.linalg.norm(light)
-        lambert = np.clip(normal_c @ light, 0.0, 1.0)[:, None]
+    def _shade(self, prim: Prim, local: np.ndarray, normal_c: np.ndarray) -> np.ndarray:
+        lambert = np.clip(normal_c @ self._light, 0.0, 1.0)[:, None]
         colour = (np.broadcast_to(prim.colour, local.shape).copy() if prim.texture is None
                   else prim.texture(local, prim.colour))
         return colour * (0.55 + 0.45 * lambert)

@@ -12,6 +12,7 @@ not visible), and ``faces_gt``, every person's head centre.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import zlib
 from dataclasses import dataclass
@@ -21,7 +22,7 @@ import numpy as np
 from pipeline.config import JOINT_NAMES
 from pipeline.messages import Frame
 from pipeline.sources.faces import face_bank, face_texture
-from pipeline.sources.render import Prim, Renderer, box, ellipsoid, frame_along, limb
+from pipeline.sources.render import Prim, Renderer, Texture, box, ellipsoid, frame_along, limb
 
 J = {name: i for i, name in enumerate(JOINT_NAMES)}
 ARM = {side: [J[f"{side}_shoulder"], J[f"{side}_elbow"], J[f"{side}_hand"]] for side in ("left", "right")}
@@ -71,9 +72,13 @@ def two_link_elbow(s: np.ndarray, h: np.ndarray, l1: float, l2: float,
     return s + a * u + r * b, h
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Person:
-    """A person's appearance and size, drawn from a seed."""
+    """A person's appearance and size, drawn from a seed.
+
+    The fields after ``face`` are the random suite's (``episodes``): sleeve length and colour, hand
+    shape, folds in the clothing, a bald head. Their defaults are the named scenarios' look.
+    """
 
     height_m: float
     skin_rgb: np.ndarray
@@ -81,6 +86,14 @@ class Person:
     trousers_rgb: np.ndarray
     hair_rgb: np.ndarray
     face: np.ndarray
+    sleeves: str = "long"  # long | short | rolled (bare forearm)
+    sleeve_rgb: np.ndarray | None = None  # None: the shirt's
+    hand: str = "fist"  # fist: one ellipsoid; open: palm and fingers
+    hand_scale: float = 1.0
+    palm_roll_rad: float = 0.0
+    folds: float = 0.0  # depth of the shading folds in the clothes (0: none)
+    bald: bool = False
+    labelled: bool = False  # tag every body part as body:<idx> (the random suite scores what was hit)
 
     @staticmethod
     def draw(rng: np.random.Generator) -> Person:
@@ -103,30 +116,71 @@ class Person:
         return 0.30 * self.scale, 0.28 * self.scale
 
 
+def folds_texture(depth: float, phase: float = 0.0) -> Texture:
+    """Clothing folds: bands of shade along the garment, up to ``depth`` darker."""
+
+    def texture(local: np.ndarray, colour: np.ndarray) -> np.ndarray:
+        wave = 0.5 + 0.5 * np.sin(local[:, 2] * 9.0 + 2.5 * np.sin(local[:, 0] * 5.0 + phase) + phase)
+        return colour * (1.0 - depth * wave**2)[:, None]
+
+    return texture
+
+
+def _arm_prims(p: Person, sh: np.ndarray, el: np.ndarray, ha: np.ndarray, idx: int, side: str,
+               body: str) -> list[Prim]:
+    """Upper arm, forearm (sleeved, or bare skin below the sleeve) and the hand."""
+    s = p.scale
+    fore = (ha - el) / np.linalg.norm(ha - el)
+    wrist = ha - 0.065 * s * fore
+    sleeve = p.shirt_rgb if p.sleeve_rgb is None else p.sleeve_rgb
+    tex = folds_texture(p.folds, 1.7 if side == "left" else 0.4) if p.folds > 0 else None
+    if p.sleeves == "short":
+        cut = sh + 0.45 * (el - sh)
+        prims = [limb(sh, cut, 0.052 * s, sleeve, body), limb(cut, el, 0.042 * s, p.skin_rgb, body),
+                 limb(el, wrist, 0.036 * s, p.skin_rgb, body)]
+    elif p.sleeves == "rolled":
+        cuff = el + 0.3 * (wrist - el)
+        prims = [limb(sh, el, 0.05 * s, sleeve, body), limb(el, cuff, 0.045 * s, sleeve, body),
+                 limb(cuff, wrist, 0.036 * s, p.skin_rgb, body)]
+    else:
+        prims = [limb(sh, el, 0.05 * s, sleeve, body), limb(el, wrist, 0.042 * s, sleeve, body)]
+    if tex is not None:
+        prims = [dataclasses.replace(q, texture=tex) if q.colour is sleeve else q for q in prims]
+    tag = f"hand:{idx}:{side}"
+    hs = s * p.hand_scale
+    if p.hand == "open":
+        c, sn = math.cos(p.palm_roll_rad), math.sin(p.palm_roll_rad)
+        rot = frame_along(fore, np.array([c, 0.0, sn]))
+        prims += [ellipsoid(ha, rot, np.array([0.043, 0.017, 0.052]) * hs, p.skin_rgb, tag),
+                  ellipsoid(ha + 0.085 * hs * fore, rot, np.array([0.039, 0.012, 0.045]) * hs, p.skin_rgb, tag)]
+    else:
+        prims.append(ellipsoid(ha, frame_along(fore), np.array([0.042, 0.035, 0.05]) * hs, p.skin_rgb, tag))
+    return prims
+
+
 def body_prims(p: Person, jt: np.ndarray, idx: int, head_rot: np.ndarray, torso_rot: np.ndarray) -> list[Prim]:
-    """Ellipsoids for a body with joints ``jt`` (world); tags name the hands and head of person ``idx``."""
+    """Ellipsoids for a body with joints ``jt`` (world); tags name the hands and head of person ``idx``
+    (and, for labelled people, every other part as ``body:idx``)."""
     s = p.scale
     skin, shirt, trousers = p.skin_rgb, p.shirt_rgb, p.trousers_rgb
-    head_texture = face_texture(p.face, skin, p.hair_rgb)
+    head_texture = face_texture(p.face, skin, skin * 0.97 if p.bald else p.hair_rgb)
     up = jt[J["neck"]] - jt[J["torso"]]
     up /= np.linalg.norm(up)
+    body = f"body:{idx}" if p.labelled else ""
     prims = [
         ellipsoid(jt[J["head"]], head_rot, np.array([0.078, 0.092, 0.112]) * s, skin, f"head:{idx}", head_texture),
         limb(jt[J["neck"]] - 0.03 * up, jt[J["head"]] - 0.06 * s * up, 0.05 * s, skin * 0.92, f"neck:{idx}"),
-        ellipsoid(jt[J["torso"]] + 0.04 * s * up, torso_rot, np.array([0.17, 0.11, 0.27]) * s, shirt),
+        ellipsoid(jt[J["torso"]] + 0.04 * s * up, torso_rot, np.array([0.17, 0.11, 0.27]) * s, shirt, body,
+                  folds_texture(p.folds) if p.folds > 0 else None),
         ellipsoid((jt[J["left_hip"]] + jt[J["right_hip"]]) / 2, torso_rot, np.array([0.16, 0.10, 0.11]) * s,
-                  trousers),
+                  trousers, body),
     ]
     for side in ("left", "right"):
         sh, el, ha = jt[J[f"{side}_shoulder"]], jt[J[f"{side}_elbow"]], jt[J[f"{side}_hand"]]
-        fore = (ha - el) / np.linalg.norm(ha - el)
-        wrist = ha - 0.065 * s * fore
+        prims += _arm_prims(p, sh, el, ha, idx, side, body)
         prims += [
-            limb(sh, el, 0.05 * s, shirt),
-            limb(el, wrist, 0.042 * s, shirt),
-            ellipsoid(ha, frame_along(fore), np.array([0.042, 0.035, 0.05]) * s, skin, f"hand:{idx}:{side}"),
-            limb(jt[J[f"{side}_hip"]], jt[J[f"{side}_knee"]], 0.07 * s, trousers),
-            limb(jt[J[f"{side}_knee"]], jt[J[f"{side}_foot"]], 0.055 * s, trousers),
+            limb(jt[J[f"{side}_hip"]], jt[J[f"{side}_knee"]], 0.07 * s, trousers, body),
+            limb(jt[J[f"{side}_knee"]], jt[J[f"{side}_foot"]], 0.055 * s, trousers, body),
         ]
     return prims
 

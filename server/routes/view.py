@@ -55,13 +55,23 @@ def build_view(cfg: Config, frame: Frame, skin: SkinResult | None, joints: Joint
         mask[band] = skin_mask(small[band], cfg.skin.color_space, cfg.skin, ranges).astype(np.uint8) * 255
     _, png = cv2.imencode(".png", mask)
     K = frame.K
-    ov: dict[str, Any] = {"clusters": [], "roi": None, "face_region": None, "face_boxes": [], "joints": {},
-                          "bones": [], "skin": None, "skeleton": None, "selected": None, "source": None}
+    ov: dict[str, Any] = {"candidates": [], "roi": None, "face_region": None, "heads": [], "face_boxes": [],
+                          "joints": {}, "bones": [], "skin": None, "skeleton": None, "selected": None, "source": None}
     if skin is not None:
-        ov["clusters"] = [{"bbox": [round(c * scale, 1) for c in cl.bbox_px], "points": cl.points,
-                           "chosen": cl.position_m == skin.object_m} for cl in skin.clusters]
+        ov["candidates"] = [{"bbox": [round(c * scale, 1) for c in cand.bbox_px], "points": cand.points,
+                             "status": cand.status, "reason": cand.reason, "score": cand.score,
+                             "size_cm": [round(100 * x, 1) for x in cand.size_m], "track": cand.track,
+                             "extremity": cand.extremity,
+                             "robot_cm": round(100 * cand.distance_to_robot_m, 1),
+                             "arm_cm": None if cand.arm_distance_m is None else round(100 * cand.arm_distance_m, 1)}
+                            for cand in skin.candidates]
         ov["roi"] = [round(c * scale, 1) for c in skin.roi_px] if skin.roi_px else None
         ov["skin"] = _project(skin.object_m, K, scale)
+        if cfg.face.remove_near_head:
+            for hd in skin.heads_m:
+                c = _project(hd, K, scale)
+                if c is not None:
+                    ov["heads"].append({"centre": c, "radius": round(K[0, 0] * cfg.face.radius_m / hd[2] * scale, 1)})
     if joints is not None:
         pts = {n: _project(joints.positions_m[i], K, scale) for n, i in J.items()}
         ov["joints"] = {n: p for n, p in pts.items() if p is not None}

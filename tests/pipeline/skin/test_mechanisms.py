@@ -39,11 +39,17 @@ def test_face_nearer_the_robot_than_the_hand_is_never_chosen(with_skeleton: bool
         if res.object_m is not None:
             assert np.linalg.norm(np.array(res.object_m) - frame.face_gt_m) > 0.15, i
     if not with_skeleton:
-        # Without the detector (and no skeleton ever), the face would have been taken.
-        off = apply_patch(cfg, {"face": {"detector": {"enabled": False}}})
+        # Without the detector and the head finder (and no skeleton ever), the face would have been taken.
+        off = apply_patch(cfg, {"face": {"detector": {"enabled": False}, "head": {"enabled": False}},
+                                "hand": {"acquire_frames": 1}})
         bare = dataclasses.replace(scene.render(0), skeleton_m=None)
         wrong = SkinNode().process(off, bare, SkeletonNode().process(off, bare))
         assert wrong.object_m is not None and np.linalg.norm(np.array(wrong.object_m) - bare.face_gt_m) < 0.12
+        # The head finder alone (no detector) removes it.
+        alone = apply_patch(off, {"face": {"head": {"enabled": True}}})
+        right = SkinNode().process(alone, bare, SkeletonNode().process(alone, bare))
+        assert any(c.reason == "face" for c in right.candidates)
+        assert right.object_m is None or np.linalg.norm(np.array(right.object_m) - bare.face_gt_m) > 0.15
 
 
 def test_detector_finds_real_faces_and_gives_their_3d_centre() -> None:
@@ -66,9 +72,9 @@ def test_face_removal_drops_points_behind_the_face() -> None:
     joints = SkeletonNode().process(cfg, frame)
     kept = SkinNode().process(cfg, frame, joints)
     other_head = frame.faces_gt_m[1]
-    assert all(np.linalg.norm(np.array(c.position_m) - other_head) > 0.3 for c in kept.clusters)
+    assert all(np.linalg.norm(np.array(c.position_m) - other_head) > 0.3 for c in kept.candidates)
     no_cut = SkinNode().process(apply_patch(cfg, {"face": {"drop_behind": False}}), frame, joints)
-    assert len(no_cut.clusters) > len(kept.clusters)  # the second person's face and hands come back
+    assert len(no_cut.candidates) > len(kept.candidates)  # the second person's face and hands come back
 
 
 def _score(rec: Recording, cfg: Config) -> tuple[int, float]:

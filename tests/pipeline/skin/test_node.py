@@ -47,7 +47,9 @@ def test_face_is_removed_even_when_it_is_nearest_the_robot(reach_frame: Frame) -
     face = reach_frame.face_gt_m
     robot = [float(face[0]), float(face[1]), float(face[2]) - 0.3]
     near_face = apply_patch(Config(), {"robot": {"position_m": robot}})
-    no_removal = apply_patch(near_face, {"face": {"remove_near_head": False}})
+    # ... and without the other evidence against it: the head finder, and the skeleton's arms.
+    no_removal = apply_patch(near_face, {"face": {"remove_near_head": False, "head": {"enabled": False}},
+                                         "hand": {"acquire_frames": 1, "arm_gate_m": 5.0}})
     wrong = _run(no_removal, reach_frame)
     assert wrong.object_m is not None and np.linalg.norm(np.array(wrong.object_m) - face) < 0.12
     right = _run(near_face, reach_frame)

@@ -1,0 +1,100 @@
+"""Hand hypotheses: merged regions split at their tips, flat things rejected, shapes scored."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.config import Config, HandConfig
+from pipeline.skin.clusters import euclidean_clusters
+from pipeline.skin.hypotheses import hypotheses, is_flat, principal, shape_score
+from tests.pipeline.scenes import DARK_SKIN, LIGHT_SKIN, border_box, episode, errors_cm, run
+
+CFG = HandConfig()
+
+
+def _arm_and_hand(continues_at_shoulder: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Visible half-surfaces of a 35 cm forearm (radius 4 cm) along +x ending in a fist at x = 0.4 m,
+    1.5 m from the camera, sampled like the depth band; and where the arm goes on (its far end)."""
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0.0, 0.35, 3000)
+    a = rng.uniform(-np.pi / 2, np.pi / 2, 3000)
+    arm = np.stack([x, 0.04 * np.sin(a), 1.5 - 0.04 * np.cos(a)], axis=1)
+    th, ph = rng.uniform(-np.pi / 2, np.pi / 2, (2, 1500))
+    hand = np.stack([0.4 + 0.05 * np.sin(th) * np.cos(ph), 0.042 * np.sin(ph), 1.5 - 0.035 * np.cos(th) * np.cos(ph)],
+                    axis=1)
+    pts = np.concatenate([arm, hand]).astype(np.float32)
+    u = (525 * pts[:, 0] / pts[:, 2] + 320).astype(np.int64)
+    v = (525 * pts[:, 1] / pts[:, 2] + 240).astype(np.int64)
+    continues = (pts[:, 0] < 0.02) if continues_at_shoulder else np.zeros(len(pts), bool)
+    return pts, u, v, continues
+
+
+def test_a_hand_joined_to_its_forearm_is_found_at_the_free_end() -> None:
+    pts, u, v, continues = _arm_and_hand()
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    assert cl.count == 1  # one skin region: the colour test cannot tell the forearm from the hand
+    hyps = hypotheses(pts, u, v, cl, continues, (480, 640), CFG, 0.0)
+    good = [h for h in hyps if h.reason is None]
+    assert len(good) == 1 and good[0].extremity
+    assert abs(good[0].position[0] - 0.37) < 0.06  # the fist's end, not the cut at the shoulder
+    assert all(h.position[0] > 0.2 for h in hyps)  # the sleeve end is no candidate at all
+
+
+def test_a_flat_board_is_flat_at_any_size_above_a_palm() -> None:
+    rng = np.random.default_rng(1)
+    for w in (0.14, 0.3, 0.6):
+        board = np.stack([rng.uniform(0, w, 2000), rng.uniform(0, w, 2000),
+                          1.8 + rng.normal(0, 0.006, 2000)], axis=1)  # sensor noise at 1.8 m
+        size, _, sd = principal(board)
+        assert is_flat(size, sd, 1.8, CFG), w
+    fist = np.stack([rng.normal(0, 0.02, 2000), rng.normal(0, 0.018, 2000), 1.8 + rng.normal(0, 0.015, 2000)], axis=1)
+    size, _, sd = principal(fist)
+    assert not is_flat(size, sd, 1.8, CFG)
+
+
+def test_shape_score_prefers_a_palm_to_a_torso() -> None:
+    pts, u, v, continues = _arm_and_hand(continues_at_shoulder=False)
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    whole = hypotheses(pts, u, v, cl, continues, (480, 640), HandConfig(max_size_m=1.0, max_width_m=1.0), 0.0)[0]
+    tip = next(h for h in hypotheses(pts, u, v, cl, continues, (480, 640), CFG, 0.0) if h.reason is None)
+    assert shape_score(tip, CFG) > 0.9 > shape_score(whole, CFG)
+
+
+@pytest.mark.parametrize(("shirt", "skin"), [("beige", LIGHT_SKIN), ("red", DARK_SKIN)])
+def test_hand_of_a_skin_coloured_shirt_is_found_without_a_skeleton(shirt: str, skin: np.ndarray) -> None:
+    # The hidden set's clothing failures: hand, sleeve and torso one skin region, 0 % available before.
+    ep = episode(1, shirt=shirt, sleeves="long", skin=skin, motion="reach", skeleton="lost_start")
+    err, n = errors_cm(run(ep, 45))
+    assert n >= 40
+    assert np.isfinite(err).mean() >= 0.9 and np.nanmedian(err) < 3.0
+
+
+def test_bare_forearms_give_the_hand_not_the_elbow() -> None:
+    ep = episode(0, shirt="navy", sleeves="short", skin=DARK_SKIN, motion="reach", skeleton="lost_start")
+    err, n = errors_cm(run(ep, 45))
+    assert n >= 40
+    # Where hand and forearm are one region and no tip stands out, nothing is published (a frame in 9).
+    assert np.isfinite(err).mean() >= 0.85 and np.nanmax(err) < 5.0
+
+
+def test_a_wooden_box_cut_by_the_border_is_never_the_hand() -> None:
+    ep = episode(0, shirt="navy", sleeves="long", motion="rest", skeleton="ok")
+    box = border_box(ep)
+    ep.things = [box]
+    centre = ep.renderer.to_camera(box.prims[0].centre)
+    res = run(ep, 30)
+    assert any(c.reason is not None and np.linalg.norm(np.array(c.position_m) - centre) < 0.4
+               for _, _, r in res for c in r.candidates)  # it was seen, and rejected
+    for _, _, r in res:
+        assert r.object_m is None or np.linalg.norm(np.array(r.object_m) - centre) > 0.4
+
+
+def test_every_candidate_says_why_it_is_not_the_hand() -> None:
+    ep = episode(2, shirt="beige", sleeves="long", skin=LIGHT_SKIN, motion="reach")
+    res = run(ep, 10)
+    reasons = {c.reason for _, _, r in res for c in r.candidates if c.status == "rejected"}
+    allowed = {"face", "flat", "too big", "too small", "not on an arm", "new and unconfirmed"}
+    assert reasons and reasons <= allowed
+    assert all(0.0 <= c.score <= 1.0 for _, _, r in res for c in r.candidates)
+    assert Config().hand.max_size_m < 0.25  # a whole skin region longer than a hand is split, never kept

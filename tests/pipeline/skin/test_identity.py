@@ -1,0 +1,72 @@
+"""Identity over time: the followed hand keeps its identity; a newcomer must earn it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.config import HandConfig
+from pipeline.skin.hypotheses import Hypothesis
+from pipeline.skin.identity import HandIdentity
+
+CFG = HandConfig()
+ROBOT = np.array([0.5, 0.4, 0.5])
+COV = np.eye(3) * 0.01**2
+
+
+def hyp(p: tuple[float, float, float]) -> Hypothesis:
+    return Hypothesis(np.arange(10), np.asarray(p, float), p[2], np.array([0.1, 0.07, 0.03]), 0.01, 0.02,
+                      (0, 0, 10, 10), False, False, 0)
+
+
+def everywhere(_: np.ndarray) -> bool:
+    return True
+
+
+def test_no_followed_hand_needs_two_frames_or_the_skeleton() -> None:
+    ident = HandIdentity()
+    assert ident.choose(0.0, [hyp((0.0, 0.0, 1.5))], None, ROBOT, [], everywhere, CFG, 0.5) is None
+    got = ident.choose(0.033, [hyp((0.0, 0.0, 1.5))], None, ROBOT, [], everywhere, CFG, 0.5)
+    assert got is not None and got.confirmed
+    fresh = HandIdentity()  # a healthy skeleton hand where the candidate is: at once
+    assert fresh.choose(0.0, [hyp((0.0, 0.0, 1.5))], None, ROBOT, [np.array([0.02, 0.0, 1.5])], everywhere,
+                        CFG, 0.5) is not None
+
+
+def test_a_newcomer_nearer_the_robot_never_takes_over_in_one_frame() -> None:
+    ident = HandIdentity()
+    hand = np.array([0.0, 0.0, 1.5])
+    for k in range(3):
+        ident.choose(k * 0.033, [hyp(tuple(hand))], None if k == 0 else (hand, COV), ROBOT, [], everywhere, CFG, 0.5)
+    other = (0.45, 0.35, 0.8)  # another person's hand, much nearer the robot
+    picks, pred = [], hand
+    for k in range(3, 3 + CFG.confirm_frames + 1):
+        got = ident.choose(k * 0.033, [hyp(tuple(hand)), hyp(other)], (pred, COV), ROBOT, [], everywhere, CFG, 0.5)
+        assert got is not None
+        pred = got.position  # the node's Kalman track follows what was chosen
+        picks.append(tuple(np.round(got.position, 2)))
+    assert picks[0] == tuple(np.round(hand, 2))  # the first frame it shows up: the followed hand stays
+    assert picks[-1] == other  # confirmed over several frames, the nearer one takes over
+
+
+def test_a_one_frame_flash_is_forgotten() -> None:
+    ident = HandIdentity()
+    hand = np.array([0.0, 0.0, 1.5])
+    for k in range(3):
+        ident.choose(k * 0.033, [hyp(tuple(hand))], None if k == 0 else (hand, COV), ROBOT, [], everywhere, CFG, 0.5)
+    ident.choose(0.1, [hyp(tuple(hand)), hyp((0.45, 0.35, 0.8))], (hand, COV), ROBOT, [], everywhere, CFG, 0.5)
+    for k in range(4, 10):  # the flash does not come back: its tentative track decays
+        got = ident.choose(k * 0.033, [hyp(tuple(hand))], (hand, COV), ROBOT, [], everywhere, CFG, 0.5)
+        assert got is not None and np.allclose(got.position, hand)
+    assert not ident.tentative
+
+
+def test_when_the_followed_hand_is_not_seen_a_confirmed_one_waits_its_turn() -> None:
+    ident = HandIdentity()
+    hand, other = np.array([0.0, 0.0, 1.5]), (0.3, 0.0, 1.5)
+    for k in range(5):
+        ident.choose(k * 0.033, [hyp(tuple(hand)), hyp(other)], None if k == 0 else (hand, COV), ROBOT, [],
+                     everywhere, CFG, 0.5)
+    got = [ident.choose((5 + k) * 0.033, [hyp(other)], (hand, COV), ROBOT, [], everywhere, CFG, 0.5)
+           for k in range(CFG.confirm_frames)]
+    assert got[0] is None  # one frame without the followed hand is no reason to change hands
+    assert got[-1] is not None and np.allclose(got[-1].position, other)
