@@ -411,11 +411,11 @@ class SkinNode:
             u0, v0, u1, v1 = hyp.bbox
             grid = np.zeros(((v1 - v0) // stride + 1, (u1 - u0) // stride + 1), np.uint8)
             grid[(sv[hyp.idx] - v0) // stride, (su[hyp.idx] - u0) // stride] = 1
-            grid = cv2.morphologyEx(grid, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))  # the holes, not beyond
+            closed = cv2.morphologyEx(grid, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))  # the holes, not beyond
             u, v, z = s.cand
             box = (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1) & (np.abs(z - hyp.surface_z) < 0.05)
             bu, bv = u[box], v[box]
-            inside = grid[(bv - v0) // stride, (bu - u0) // stride] > 0
+            inside = closed[(bv - v0) // stride, (bu - u0) // stride] > 0
             self.tuner.update(sc, frame.rgb[bv[inside], bu[inside]])
             return
         if self.tuner.updates > 0:
