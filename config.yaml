@@ -35,7 +35,7 @@ robot:
   position_m: [0.5, 0.46, 0.49]
 
 skin:
-  color_space: ycbcr        # ycbcr | hsv | normrg | combined (skin where all of `combined` agree)
+  color_space: ycbcr        # ycbcr | hsv | normrg | combined (all of `combined` agree) | model | kovac
   combined: [ycbcr, hsv, normrg]
   white_balance: none       # none | grey_world: take the light's colour cast off before the colour test
   depth_first: true         # depth segmentation before colour (false: colour every pixel first, slow)
@@ -54,8 +54,16 @@ skin:
   normrg:                   # r = R/(R+G+B), g = G/(R+G+B)
     r: [0.36, 0.60]
     g: [0.24, 0.37]
-  adaptive:                 # automatic threshold tuning from the tracked hand (and the face at start)
-    enabled: false
+  model:                    # color_space: model, the trained likelihood table (scripts/train_skin_model.py)
+    threshold: 0.0          # skin above this log-likelihood ratio (nats; 0: as likely skin as not)
+  calibration:              # per-person skin colour (status page: "calibrate now")
+    mode: "off"             # off | auto (learn from a vouched-for face, then the hand) | fixed (the values below)
+    crcb_mean: null         # fixed: the person's mean chroma (Cr, Cb), 0-255
+    crcb_cov: null          # fixed: its covariance (c_rr, c_rb, c_bb)
+    max_distance: 3.0       # skin within this Mahalanobis distance of the person's colour ...
+    min_llr: -3.0           # ... and not ruled out by the trained model
+  adaptive:                 # automatic threshold tuning from inside the followed hand (and a vouched-for face at start)
+    enabled: true
     rate: 0.25              # how fast the tuned ranges follow, per frame
     gate: 0.1               # learn from pixels this far outside the current range (fraction of scale)
     min_width: 0.08         # narrowest tuned range (fraction of scale)

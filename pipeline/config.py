@@ -148,7 +148,8 @@ class SpaceLimits(_Model):
 
 
 class AdaptiveConfig(_Model):
-    enabled: bool = Field(False, description="re-estimate the skin ranges each frame from the tracked hand")
+    enabled: bool = Field(True, description="re-estimate the skin ranges each frame from inside the followed "
+                          "hand's silhouette (on by default: it beats fixed ranges on the random suite)")
     rate: float = Field(0.25, gt=0.0, le=1.0, description="how fast tuned ranges follow (EMA weight per frame)")
     gate: float = Field(0.1, gt=0.0, le=0.5, description="accept pixels this far outside the current range "
                         "(fraction of the channel's full scale)")
@@ -173,9 +174,42 @@ class ClusterConfig(_Model):
 ColourSpace = Literal["ycbcr", "hsv", "normrg"]
 
 
+class SkinModelConfig(_Model):
+    threshold: float = Field(0.0, ge=-8.0, le=8.0, description="color_space=model: skin where the log-likelihood "
+                             "ratio (nats) of the trained table is above this (0: as likely skin as not)")
+
+
+class CalibrationConfig(_Model):
+    """Per-person skin colour: learnt from the face and the followed hand, or fixed by the operator."""
+
+    mode: Literal["off", "auto", "fixed"] = Field("off", description="off: the colour space alone; auto: learn "
+                                                  "the person's skin from a vouched-for face, then the followed "
+                                                  "hand; fixed: use crcb_mean and crcb_cov (set from the status "
+                                                  "page)")
+    crcb_mean: tuple[float, float] | None = Field(None, description="fixed: the person's mean chroma (Cr, Cb), 0-255")
+    crcb_cov: tuple[float, float, float] | None = Field(None, description="fixed: its covariance (c_rr, c_rb, "
+                                                         "c_bb)")
+    max_distance: float = Field(3.0, gt=0.0, le=20.0, description="skin within this Mahalanobis distance of the "
+                                "person's colour")
+    min_llr: float = Field(-3.0, ge=-8.0, le=8.0, description="... and not ruled out by the trained model (its "
+                           "log-likelihood ratio above this)")
+
+    @model_validator(mode="after")
+    def _fixed_needs_model(self) -> CalibrationConfig:
+        if self.mode == "fixed" and (self.crcb_mean is None or self.crcb_cov is None):
+            raise ValueError("calibration.mode 'fixed' needs crcb_mean and crcb_cov")
+        if self.crcb_cov is not None:
+            a, b, c = self.crcb_cov
+            if a <= 0 or c <= 0 or a * c - b * b <= 0:
+                raise ValueError("crcb_cov must be positive definite (c_rr > 0, c_bb > 0, c_rr*c_bb > c_rb^2)")
+        return self
+
+
 class SkinConfig(_Model):
-    color_space: Literal["ycbcr", "hsv", "normrg", "combined"] = Field(
-        "ycbcr", description="skin colour space; combined: skin where every space in `combined` agrees")
+    color_space: Literal["ycbcr", "hsv", "normrg", "combined", "model", "kovac"] = Field(
+        "ycbcr", description="skin colour test: a box of thresholds in ycbcr, hsv or normrg; combined: where "
+        "every space in `combined` agrees; model: the trained likelihood table (skin.model); kovac: the fixed "
+        "RGB rule of Kovac et al. 2003, for comparison")
     combined: tuple[ColourSpace, ...] = Field(("ycbcr", "hsv", "normrg"), min_length=1,
                                               description="spaces that must agree for color_space=combined")
     white_balance: Literal["none", "grey_world"] = Field("none", description="take the light's colour cast "
@@ -189,6 +223,8 @@ class SkinConfig(_Model):
     ycbcr: YCbCrConfig = YCbCrConfig()
     hsv: HSVConfig = HSVConfig()
     normrg: NormRGConfig = NormRGConfig()
+    model: SkinModelConfig = SkinModelConfig()
+    calibration: CalibrationConfig = CalibrationConfig()
     adaptive: AdaptiveConfig = AdaptiveConfig()
     cluster: ClusterConfig = ClusterConfig()
     palm_offset_m: float = Field(

@@ -80,6 +80,7 @@ class TrackingGraph(Graph):
             "selected": dict(self.selector.selected),
             "clients": self.bus.stats(),
             "skin_thresholds": self.skin_node.tuner.snapshot() if self.config.skin.adaptive.enabled else None,
+            "skin_calibration": self.skin_node.calibrator.snapshot(),
         }
 
 

@@ -89,6 +89,7 @@ class Candidate:
     track: int | None = None
     extremity: bool = False
     arm_distance_m: float | None = None
+    detail: str | None = None  # the reason in more words (sizes, distances)
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ from fastapi.staticfiles import StaticFiles
 from pipeline.config import Config
 from pipeline.graph import TrackingGraph, build_graph
 from server import security
+from server.routes import calibration as calibration_routes
 from server.routes import config as config_routes
 from server.routes import health as health_routes
 from server.routes import rosbridge as rosbridge_routes
@@ -51,6 +52,7 @@ def create_app(config: Config, graph: TrackingGraph | None = None, config_path: 
     )
     app.include_router(config_routes.router)
     app.include_router(health_routes.router)
+    app.include_router(calibration_routes.router)
     app.include_router(stream_routes.router)
     app.include_router(view_routes.router)
     app.include_router(rosbridge_routes.router)

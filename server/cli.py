@@ -152,6 +152,35 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_skin(args: argparse.Namespace) -> int:
+    from pipeline.photos import PhotoError, run_photos
+
+    cfg = _load(args.config)
+
+    def progress(text: str) -> None:
+        print(f"skin: {text}", file=sys.stderr, flush=True)
+
+    try:
+        summary = run_photos(args.images, Path(args.out), cfg, args.calibrate,
+                             Path(args.truth) if args.truth else None, progress)
+    except PhotoError as exc:
+        print(f"handtrack: error: {exc}", file=sys.stderr)
+        return 2
+    what = cfg.skin.color_space + (f", calibrated from faces in {summary['calibrated_images']} of "
+                                   f"{summary['images']} images" if args.calibrate == "auto" else "")
+    print(f"handtrack: {summary['images']} masks -> {args.out} ({what})", file=sys.stderr)
+    if "scores" in summary:
+        s, k = summary["scores"], summary["kovac_scores"]
+        print("| test | precision | recall | F1 |\n|---|---|---|---|")
+        print(f"| {what} | {s['precision']:.3f} | {s['recall']:.3f} | {s['f1']:.3f} |")
+        print(f"| Kovac et al. 2003 RGB rule | {k['precision']:.3f} | {k['recall']:.3f} | {k['f1']:.3f} |")
+    if args.json:
+        import json
+
+        Path(args.json).write_text(json.dumps(summary, indent=2))
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from pipeline.bench import report, run_bench, write
     from server.latency import measure_latency
@@ -261,6 +290,16 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--config", help="config file")
     e.add_argument("--report", help="directory for report.json, report.md and the plots")
     e.set_defaults(fn=cmd_eval)
+
+    k = sub.add_parser("skin", help="the configured colour test on photographs: one mask PNG per image")
+    k.add_argument("images", nargs="+", help="image files (PNG, JPEG, ...) or directories of them")
+    k.add_argument("--out", required=True, help="directory for the masks (same stem, 255 = skin)")
+    k.add_argument("--config", help="config file (skin.*)")
+    k.add_argument("--calibrate", choices=["auto", "none"], default="none",
+                   help="auto: learn each person's skin from the faces found in the photo first")
+    k.add_argument("--truth", help="directory of true masks (same stem, > 127 = skin): print precision/recall/F1")
+    k.add_argument("--json", help="also write the per-image results and scores to this file")
+    k.set_defaults(fn=cmd_skin)
 
     b = sub.add_parser("bench", help="time every node and the whole graph against a floor and a baseline")
     b.add_argument("--frames", type=_positive, default=90, help="recorded synthetic frames per case")

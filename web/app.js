@@ -111,7 +111,8 @@ function candidateTable(cands) {
   const rows = cands.slice().sort((a, b) => b.score - a.score).map((c) => {
     const tr = document.createElement("tr");
     tr.className = "cand " + c.status;
-    const cells = [c.status, c.reason || (c.status === "followed" ? "published as /object" : "confirmed hand"),
+    const why = c.reason ? c.reason + (c.detail ? ` (${c.detail})` : "") : "";
+    const cells = [c.status, why || (c.status === "followed" ? "published as /object" : "confirmed hand"),
       fmt(c.score, 2), `${fmt(c.size_cm[0], 0)}×${fmt(c.size_cm[1], 0)}`, fmt(c.robot_cm, 0),
       c.arm_cm === null ? "–" : fmt(c.arm_cm, 0), c.track === null ? "–" : c.track, c.extremity ? "tip" : "whole"];
     for (const v of cells) { const td = document.createElement("td"); td.textContent = v; tr.appendChild(td); }
@@ -178,6 +179,11 @@ function drawView(v) {
   if (overlays.skelhand) ring(ctx, ov.skeleton, 6, COLOR.skelhand, 3.5);
   if (overlays.skin) ring(ctx, ov.skin, 9, COLOR.skin, 3.5);
   if (overlays.selected) ring(ctx, ov.selected, 13, COLOR.selected, 4);
+  if (boxMode && boxStart && boxNow) {
+    ctx.setLineDash([4, 3]); ctx.lineWidth = 2; ctx.strokeStyle = COLOR.selected;
+    ctx.strokeRect(boxStart[0], boxStart[1], boxNow[0] - boxStart[0], boxNow[1] - boxStart[1]);
+    ctx.setLineDash([]);
+  }
 }
 
 // ---------------------------------------------------------------- plots
@@ -242,6 +248,9 @@ async function pollHealth() {
     $("nfused").textContent = h.selected.fused || 0;
     $("nclients").textContent = h.clients.clients;
     $("ndrop").textContent = h.clients.dropped;
+    const mode = running && running.skin ? running.skin.calibration.mode : "?";
+    const learnt = h.skin_calibration;
+    $("calib-state").textContent = `mode ${mode}` + (learnt ? ` · learnt from the ${learnt.source}` : "");
     const now = Date.now() / 1000;
     const body = $("nodes").querySelector("tbody");
     body.replaceChildren(...Object.entries(h.nodes).map(([name, n]) => {
@@ -427,6 +436,91 @@ async function submit(path, s, row) {
   running = await fetch("/api/config").then((x) => x.json());
   refreshForm();
 }
+
+// ---------------------------------------------------------------- skin calibration
+let calibPatch = null;
+let boxMode = false, boxStart = null, boxNow = null;
+
+async function calibrate(body) {
+  $("calib-info").textContent = "learning…";
+  $("calib-apply").disabled = true;
+  calibPatch = null;
+  let r;
+  try {
+    r = await fetch("/api/calibration/preview", { method: "POST", headers: { "content-type": "application/json" },
+      body: JSON.stringify({ ...body, width: 320 }) });
+  } catch (e) { $("calib-info").textContent = "server unreachable"; return; }
+  const out = await r.json().catch(() => ({}));
+  if (!r.ok) {
+    $("calib-info").textContent = "no model: " + ((out.detail && out.detail[0] && out.detail[0].msg) || r.status);
+    return;
+  }
+  const c = $("calib-preview");
+  c.width = out.width; c.height = out.height;
+  const ctx = c.getContext("2d");
+  ctx.drawImage(frameImg, 0, 0, out.width, out.height);
+  const m = new Image();
+  await loadImage(m, "data:image/png;base64," + out.mask);
+  const tmp = document.createElement("canvas");
+  tmp.width = out.width; tmp.height = out.height;
+  const t = tmp.getContext("2d", { willReadFrequently: true });
+  t.drawImage(m, 0, 0);
+  const d = t.getImageData(0, 0, out.width, out.height);
+  for (let i = 0; i < d.data.length; i += 4) {
+    const on = d.data[i] > 127;
+    d.data[i] = 0; d.data[i + 1] = 255; d.data[i + 2] = 120; d.data[i + 3] = on ? 150 : 0;
+  }
+  t.putImageData(d, 0, 0);
+  ctx.drawImage(tmp, 0, 0);
+  c.dataset.skinPct = out.skin_pct;
+  $("calib-info").textContent = `from the ${out.from}: ${out.samples} pixels, chroma Cr/Cb ` +
+    `${fmt(out.crcb_mean[0], 1)}/${fmt(out.crcb_mean[1], 1)}; ${fmt(out.skin_pct, 1)} % of the image would be skin`;
+  calibPatch = out.patch;
+  $("calib-apply").disabled = false;
+}
+
+async function applyCalibration(patch) {
+  const persist = $("calib-persist").checked ? "?persist=true" : "";
+  const r = await fetch("/api/config" + persist, { method: "PATCH", headers: { "content-type": "application/json" },
+    body: JSON.stringify(patch) });
+  const out = await r.json().catch(() => ({}));
+  if (r.ok) {
+    running = out;
+    refreshForm();
+    $("calib-info").textContent = `applied (calibration.mode ${out.skin.calibration.mode})` +
+      (persist ? ", kept in the config file" : "");
+  } else {
+    $("calib-info").textContent = "refused: " + ((out.detail && out.detail[0] && out.detail[0].msg) || r.status);
+  }
+}
+
+$("calib-face").addEventListener("click", () => calibrate({ from: "face" }));
+$("calib-hand").addEventListener("click", () => calibrate({ from: "hand" }));
+$("calib-box").addEventListener("click", () => {
+  boxMode = !boxMode;
+  $("calib-box").setAttribute("aria-pressed", String(boxMode));
+  $("calib-info").textContent = boxMode ? "drag a box over some skin on the live image" : "";
+});
+$("calib-apply").addEventListener("click", () => { if (calibPatch) applyCalibration(calibPatch); });
+$("calib-off").addEventListener("click", () => applyCalibration({ skin: { calibration: { mode: "off" } } }));
+
+function viewPoint(ev) {
+  const c = $("view"), r = c.getBoundingClientRect();
+  return [(ev.clientX - r.left) * c.width / r.width, (ev.clientY - r.top) * c.height / r.height];
+}
+$("view").addEventListener("pointerdown", (ev) => { if (boxMode) { boxStart = viewPoint(ev); boxNow = boxStart; } });
+$("view").addEventListener("pointermove", (ev) => {
+  if (boxMode && boxStart) { boxNow = viewPoint(ev); if (lastView) drawView(lastView); }
+});
+$("view").addEventListener("pointerup", (ev) => {
+  if (!boxMode || !boxStart || !lastView) return;
+  const end = viewPoint(ev), s = lastView.frame_width / lastView.width;
+  const box = [boxStart[0], boxStart[1], end[0], end[1]].map((x) => Math.round(x * s));
+  boxStart = null; boxMode = false;
+  $("calib-box").setAttribute("aria-pressed", "false");
+  calibrate({ from: "box", box: [Math.min(box[0], box[2]), Math.min(box[1], box[3]), Math.max(box[0], box[2]),
+    Math.max(box[1], box[3])] });
+});
 
 // ---------------------------------------------------------------- start
 socket("/ws/stream?topics=/hand_followed,/object,/skeleton_hand", onTopic,

@@ -26,6 +26,7 @@ from pipeline.config import HeadFinderConfig
 from pipeline.messages import Vec3
 
 SAME_HEAD_M = 0.25
+MIN_SHOULDERS_M = 0.22  # the narrowest shoulders (a small adult, seen from above or leaning)
 
 
 @dataclass
@@ -84,7 +85,7 @@ def head_shape(depth_mm: np.ndarray, K: np.ndarray, centre_m: np.ndarray, top_px
     # Shoulders below the image cannot be seen, and without them nothing is called a head.
     shoulders = float(width_m[below].max()) if below.sum() >= 3 and vc + 0.3 * ppm < h else None
     ok = (cfg.min_width_m <= face_w <= cfg.max_width_m and top_m <= 0.15 and shoulders is not None
-          and shoulders >= max(cfg.shoulders_ratio * face_w, 0.28))
+          and shoulders >= max(cfg.shoulders_ratio * face_w, MIN_SHOULDERS_M))
     return HeadShape(face_w, top_m, shoulders, bool(ok))
 
 

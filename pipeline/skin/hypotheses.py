@@ -21,6 +21,7 @@ a frame has a handful of regions.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,10 +32,14 @@ from pipeline.config import HandConfig
 from pipeline.skin.clusters import Clusters
 
 MAX_TIPS = 4
+BAND_CUT_M = 0.03  # this near the depth band's limits, a candidate is cut by the band
 CUT_MAX = 0.6  # a candidate cut by the image border that shows this much of a hand's length is more than one
 CONTINUES_MAX = 0.3  # a tip more than this much attached to what goes on is not the end of anything
-ATTACH_DEPTH_M = 0.06  # a non-skin neighbour this close in depth is the same surface (sleeve, hair)
+ATTACH_DEPTH_M = 0.035  # a non-skin neighbour this close in depth is the same surface (sleeve, hair)
 ATTACH_CELLS = 2  # ... when within this many sampling-grid cells (a rolled cuff stands off the skin)
+PIECE_MIN_M = 0.14  # a region this long that goes on at both ends is a piece of a limb, not a hand
+PIECE_END = 0.6  # ... at each end, this share of the points goes on
+OCCLUDER_M = 0.05  # a neighbour this much nearer the camera hides where the region goes on
 FLAT_MIN_WIDTH_M = 0.12  # narrower than this, a flat surface may be a palm: flatness is not judged
 
 
@@ -54,10 +59,11 @@ class Hypothesis:
     thickness_m: float  # smallest-axis spread after the sensor noise
     width_sd_m: float  # spread along the second axis
     bbox: tuple[int, int, int, int]
-    cut: bool  # touches the image border: its true size is unknown
+    cut: bool  # touches the image border or the depth band's limits: its true size is unknown
     extremity: bool  # the tip of a larger region
     region: int
     reason: str | None = None  # why it is not a hand (None: it may be)
+    detail: str | None = None  # the reason in more words, for the operator
     head: bool = False
     track: int | None = None
     confirmed: bool = False
@@ -73,8 +79,10 @@ def principal(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     w, vecs = np.linalg.eigh(q.T @ q / q.shape[0])
     w, vecs = w[::-1], vecs[:, ::-1]
     proj = q @ vecs
-    lo, hi = np.percentile(proj, [5, 95], axis=0)
-    return hi - lo, vecs, np.sqrt(np.maximum(w, 0.0))
+    n = proj.shape[0]
+    k5, k95 = int(0.05 * (n - 1)), int(0.95 * (n - 1))
+    part = np.partition(proj, (k5, k95), axis=0)  # order statistics: cheaper than np.percentile
+    return part[k95] - part[k5], vecs, np.sqrt(np.maximum(w, 0.0))
 
 
 def thickness(sd: np.ndarray, z_m: float) -> float:
@@ -93,22 +101,30 @@ def is_flat(size: np.ndarray, sd: np.ndarray, z_m: float, cfg: HandConfig) -> bo
 
 def attached_points(u: np.ndarray, v: np.ndarray, z: np.ndarray, band_u: np.ndarray, band_v: np.ndarray,
                     band_z: np.ndarray, band_skin: np.ndarray, shape: tuple[int, int], stride: int) -> np.ndarray:
-    """For each skin point (u, v, z), is there a non-skin surface at the same depth next to it on the
-    sampling grid (within ``ATTACH_CELLS``)? That is where the region continues in another colour
-    (a sleeve, hair)."""
-    h, w = shape
+    """For each skin point (u, v, z): does the surface go on next to it (within ``ATTACH_CELLS`` on
+    the sampling grid) beyond what the skin region shows? Either a non-skin surface at the same depth
+    (a sleeve, hair: the region continues in another colour) or a nearer one (an occluder: the region
+    continues behind it, as a forearm whose hand is behind the back). Only the grid around the points
+    is built."""
     c = ATTACH_CELLS
-    gh, gw = -(-h // stride), -(-w // stride)
-    grid = np.zeros((gh + 2 * c, gw + 2 * c), dtype=np.float32)  # depth of non-skin band pixels, 0 elsewhere
-    other = ~band_skin
-    grid[band_v[other] // stride + c, band_u[other] // stride + c] = band_z[other]
-    gu, gv = u // stride + c, v // stride + c
+    if u.size == 0:
+        return np.zeros(0, dtype=bool)
+    g0u, g0v = int(u.min()) // stride - c, int(v.min()) // stride - c
+    gw, gh = int(u.max()) // stride - g0u + c + 1, int(v.max()) // stride - g0v + c + 1
+    bu, bv = band_u // stride - g0u, band_v // stride - g0v
+    sel = (bu >= 0) & (bu < gw) & (bv >= 0) & (bv < gh)
+    bu, bv, bz, bs = bu[sel], bv[sel], band_z[sel], band_skin[sel]
+    other = np.zeros((gh, gw), dtype=np.float32)  # depth of non-skin band pixels, 0 elsewhere
+    other[bv[~bs], bu[~bs]] = bz[~bs]
+    near = np.full((gh, gw), np.inf, dtype=np.float32)  # depth of any band pixel
+    near[bv, bu] = bz
+    gu, gv = u // stride - g0u, v // stride - g0v
     out = np.zeros(u.shape, dtype=bool)
     for dv in range(-c, c + 1):
         for du in range(-c, c + 1):
             if du or dv:
-                n = grid[gv + dv, gu + du]
-                out |= (n > 0) & (np.abs(n - z) < ATTACH_DEPTH_M)
+                n = other[gv + dv, gu + du]
+                out |= ((n > 0) & (np.abs(n - z) < ATTACH_DEPTH_M)) | (near[gv + dv, gu + du] < z - OCCLUDER_M)
     return out
 
 
@@ -175,7 +191,8 @@ def palm_centre(surface_m: np.ndarray, offset_m: float) -> np.ndarray:
 
 
 def _hypothesis(idx: np.ndarray, pts: np.ndarray, u: np.ndarray, v: np.ndarray, shape: tuple[int, int],
-                region: int, extremity: bool, cfg: HandConfig, offset_m: float) -> Hypothesis:
+                region: int, extremity: bool, cfg: HandConfig, offset_m: float,
+                band_m: tuple[float, float] = (0.0, np.inf)) -> Hypothesis:
     p = pts[idx]
     size, _, sd = principal(p)
     surface = np.median(p, axis=0).astype(np.float64)
@@ -184,17 +201,21 @@ def _hypothesis(idx: np.ndarray, pts: np.ndarray, u: np.ndarray, v: np.ndarray, 
     b = cfg.border_px
     bbox = (int(cu.min()), int(cv.min()), int(cu.max()), int(cv.max()))
     cut = bbox[0] <= b or bbox[1] <= b or bbox[2] >= w - 1 - b or bbox[3] >= h - 1 - b
+    # The depth band cuts too: a floor or a wall at its far limit ends there, not where it ends.
+    zs = p[:, 2]
+    cut = cut or float(zs.max()) >= band_m[1] - BAND_CUT_M or float(zs.min()) <= band_m[0] + BAND_CUT_M
     z = float(surface[2])
     hyp = Hypothesis(idx, palm_centre(surface, offset_m), z, size, thickness(sd, z), float(sd[1]), bbox, bool(cut),
                      extremity, region)
     if is_flat(size, sd, z, cfg):
-        hyp.reason = "flat"
+        hyp.reason, hyp.detail = "flat", f"{100 * hyp.thickness_m:.1f} cm thick over {100 * size[1]:.0f} cm"
     elif size[0] < cfg.min_size_m or size[1] < cfg.min_width_m:
-        hyp.reason = "too small"
+        hyp.reason, hyp.detail = "too small", f"{100 * size[0]:.0f} x {100 * size[1]:.0f} cm"
     elif size[1] > cfg.max_width_m or size[0] > cfg.max_size_m:
-        hyp.reason = "too big"
+        hyp.reason, hyp.detail = "too big", f"{100 * size[0]:.0f} x {100 * size[1]:.0f} cm"
     elif cut and size[0] > CUT_MAX * cfg.max_size_m:
-        hyp.reason = "too big"  # cut by the border, what is seen is the least it measures: more than a hand
+        # Cut by the border or the depth band, what is seen is the least it measures: more than a hand.
+        hyp.reason, hyp.detail = "too big", f"cut, and already {100 * size[0]:.0f} cm long"
     return hyp
 
 
@@ -209,22 +230,38 @@ def shape_score(hyp: Hypothesis, cfg: HandConfig) -> float:
     return float(s_len * s_wid * s_thk)
 
 
-def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters, continues: np.ndarray,
-               shape: tuple[int, int], cfg: HandConfig, offset_m: float) -> list[Hypothesis]:
-    """Every region's candidates. ``continues`` marks the points where the region goes on beyond
-    what was seen (attached to a non-skin surface, or on the image or search-region border)."""
+def _goes_on_at_both_ends(p: np.ndarray, goes_on: np.ndarray) -> bool:
+    """Does a region continue beyond what was seen at both ends of its long axis (within 3 cm of each)?"""
+    q = p.astype(np.float64) - p.mean(axis=0)
+    _, vecs = np.linalg.eigh(q.T @ q)
+    s = q @ vecs[:, -1]
+    lo, hi = s <= s.min() + 0.03, s >= s.max() - 0.03
+    return bool(goes_on[lo].mean() > PIECE_END and goes_on[hi].mean() > PIECE_END)
+
+
+def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
+               continues: Callable[[np.ndarray], np.ndarray], shape: tuple[int, int], cfg: HandConfig,
+               offset_m: float, band_m: tuple[float, float] = (0.0, np.inf)) -> list[Hypothesis]:
+    """Every region's candidates. ``continues(idx)`` says, for the points ``idx``, where the region
+    goes on beyond what was seen (attached to a non-skin surface, or on the image or search-region
+    border); it is asked only for regions longer than a hand."""
     out: list[Hypothesis] = []
     assert cl.voxel_of_point is not None and cl.voxel_label is not None
     nv = cl.voxel_label.shape[0]
     for k in range(cl.count):
         idx = np.flatnonzero(cl.labels == k)
-        whole = _hypothesis(idx, pts, u, v, shape, k, False, cfg, offset_m)
+        whole = _hypothesis(idx, pts, u, v, shape, k, False, cfg, offset_m, band_m)
         if whole.size[0] <= cfg.max_size_m:
+            piece = whole.reason is None and whole.size[0] >= PIECE_MIN_M
+            if piece and _goes_on_at_both_ends(pts[idx], continues(idx)):
+                # A piece of a limb (a bare forearm between its cuff and a hand hidden behind the back):
+                # a hand has a free end.
+                whole.reason, whole.detail = "too big", "goes on at both ends: a piece of a limb"
             out.append(whole)  # a hand, or flat, too wide or too small: judged whole
             continue
         # Longer than a hand: its extremities (a flat surface's are its corners, and flat again).
         vop = cl.voxel_of_point[idx]
-        share = np.bincount(vop, weights=continues[idx].astype(np.float64), minlength=nv) / np.maximum(
+        share = np.bincount(vop, weights=continues(idx).astype(np.float64), minlength=nv) / np.maximum(
             np.bincount(vop, minlength=nv), 1)
         found = False
         for tip in extremities(cl, k, share[np.flatnonzero(cl.voxel_label == k)], cfg):
@@ -233,11 +270,13 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters, cont
             sel = idx[np.isin(vop, tip.voxels)]
             if sel.size < 8:
                 continue
-            hyp = _hypothesis(sel, pts, u, v, shape, k, True, cfg, offset_m)
+            hyp = _hypothesis(sel, pts, u, v, shape, k, True, cfg, offset_m, band_m)
             if hyp.reason is None and tip.width_behind_m > cfg.limb_width_m:
-                hyp.reason = "too big"  # the edge of a surface, not the end of a limb
+                # The edge of a surface, not the end of a limb.
+                hyp.reason, hyp.detail = "too big", f"{100 * tip.width_behind_m:.0f} cm wide behind its tip"
             out.append(hyp)
             found = True
         if not found:
+            whole.detail = f"{100 * whole.size[0]:.0f} x {100 * whole.size[1]:.0f} cm with no free end"
             out.append(whole)
     return out

@@ -13,8 +13,9 @@ from pipeline.config import JOINT_NAMES, Config, SkinConfig
 from pipeline.messages import Candidate, Frame, Joints, SkinResult, vec3
 from pipeline.select import FrozenJoints
 from pipeline.skin.adaptive import ThresholdTuner
+from pipeline.skin.calibrate import PersonCalibrator, face_pixels, model_of
 from pipeline.skin.clusters import euclidean_clusters
-from pipeline.skin.colour import balance, grey_world_gains, skin_mask
+from pipeline.skin.colour import PersonModel, balance, grey_world_gains, person_mask, skin_mask
 from pipeline.skin.depth import back_project, depth_candidates
 from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
@@ -32,6 +33,7 @@ NEARER_HINT_M = 0.05
 FOREARM_M = 0.30  # when the tracker puts the hand on the elbow, the hand is within this of the elbow
 HEAD_BEHIND_FACE_M = 0.06  # a head's centre lies this far behind its visible face
 COLLAPSED_M = 0.12
+CALIBRATE_EVERY = 5  # frames between calibration samples (auto mode)
 
 __all__ = ["SkinNode", "palm_centre"]
 
@@ -95,6 +97,7 @@ class SkinNode:
         self.track = HandTrack()
         self.identity = HandIdentity()
         self.heads = HeadTracks()
+        self.calibrator = PersonCalibrator()
         self._frozen = FrozenJoints()
         self._since_full = 0
         self._last_followed: tuple[np.ndarray, float] | None = None
@@ -105,6 +108,7 @@ class SkinNode:
         self.track.reset()
         self.identity.reset()
         self.heads.reset()
+        self.calibrator.reset()
 
     def close(self) -> None:
         pass
@@ -162,15 +166,14 @@ class SkinNode:
                 return True
         return False
 
-    def _colour_first(self, frame: Frame, sc: SkinConfig, stride: int,
+    def _colour_first(self, cfg: Config, frame: Frame, sc: SkinConfig, stride: int,
                       roi: tuple[int, int, int, int] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The original's order: the colour test on every sampled pixel, then the depth band."""
         h, w = frame.shape
         u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
         vv, uu = np.mgrid[-(-v0 // stride) * stride:v1:stride, -(-u0 // stride) * stride:u1:stride]
         uu, vv = uu.ravel(), vv.ravel()
-        gains = grey_world_gains(frame.rgb) if sc.white_balance == "grey_world" else None
-        colour_ok = skin_mask(balance(frame.rgb[vv, uu], gains), sc.color_space, sc, self.tuner.ranges(sc))
+        colour_ok = self._colour_test(cfg, frame, frame.rgb[vv, uu])
         uu, vv = uu[colour_ok], vv[colour_ok]
         d = frame.depth_mm[vv, uu]
         band = (d > 0) & (d >= sc.depth.near_m * 1000) & (d <= sc.depth.far_m * 1000)
@@ -178,6 +181,28 @@ class SkinNode:
         return uu[band], vv[band], d[band].astype(np.float32) * np.float32(0.001)
 
     # -- one search ---------------------------------------------------------------------------
+
+    def people(self, cfg: Config, stamp_s: float) -> list[PersonModel]:
+        """The person skin models in use: the operator's (fixed), the learnt one (auto), or none."""
+        cal = cfg.skin.calibration
+        if cal.mode == "fixed":
+            m = model_of(cal.crcb_mean, cal.crcb_cov)
+            return [m] if m is not None else []
+        if cal.mode == "auto":
+            m = self.calibrator.current(stamp_s)
+            return [m] if m is not None else []
+        return []
+
+    def _colour_test(self, cfg: Config, frame: Frame, pixels: np.ndarray) -> np.ndarray:
+        """Skin or not for depth-band pixels: the person's own colour once calibrated, else the
+        configured colour test (tuned ranges when adaptive), after the white balance if asked."""
+        sc = cfg.skin
+        gains = grey_world_gains(frame.rgb) if sc.white_balance == "grey_world" else None
+        px = balance(pixels, gains)
+        people = self.people(cfg, frame.stamp_s)
+        if people:
+            return person_mask(px, people, sc.calibration.max_distance, sc.calibration.min_llr)
+        return skin_mask(px, sc.color_space, sc, self.tuner.ranges(sc))
 
     def _drop_behind_head(self, cfg: Config, joints: Joints | None, frame: Frame) -> np.ndarray | None:
         """The followed person's head, for dropping skin behind it: the skeleton's, else the known
@@ -212,15 +237,14 @@ class SkinNode:
         if sc.depth_first:
             u, v, z = depth_candidates(frame.depth_mm, sc.depth.near_m, sc.depth.far_m, stride, roi)
         else:
-            u, v, z = self._colour_first(frame, sc, stride, roi)
+            u, v, z = self._colour_first(cfg, frame, sc, stride, roi)
         cand: tuple[np.ndarray, np.ndarray, np.ndarray] | None = (u, v, z)
         n_depth = int(z.size)
         if n_depth == 0:
             where = " in the search region" if roi is not None else ""
             cand = None
             return empty(f"no depth reading in range {sc.depth.near_m}-{sc.depth.far_m} m{where}")
-        gains = grey_world_gains(frame.rgb) if sc.white_balance == "grey_world" else None
-        is_skin = skin_mask(balance(frame.rgb[v, u], gains), sc.color_space, sc, self.tuner.ranges(sc))
+        is_skin = self._colour_test(cfg, frame, frame.rgb[v, u])
         su, sv, sz = u[is_skin], v[is_skin], z[is_skin]
         n_skin = int(sz.size)
         if n_skin == 0:
@@ -245,10 +269,14 @@ class SkinNode:
             return empty(f"no skin cluster of {cc.min_points}-{cc.max_points} points", n_depth, n_skin, removed)
         # Where a region goes on beyond what was seen: a non-skin surface at the same depth (sleeve,
         # hair), or the border of the image or of the search region.
-        continues = attached_points(su, sv, sz, u, v, z, is_skin, frame.shape, stride)
         u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
-        continues |= (su < u0 + 2 * stride) | (su >= u1 - 2 * stride) | (sv < v0 + 2 * stride) | (sv >= v1 - 2 * stride)
-        hyps = hypotheses(pts, su, sv, cl, continues, frame.shape, cfg.hand, sc.palm_offset_m)
+        def continues(idx: np.ndarray) -> np.ndarray:
+            pu, pv = su[idx], sv[idx]
+            edge = (pu < u0 + 2 * stride) | (pu >= u1 - 2 * stride) | (pv < v0 + 2 * stride) | (pv >= v1 - 2 * stride)
+            return edge | attached_points(pu, pv, sz[idx], u, v, z, is_skin, frame.shape, stride)
+
+        hyps = hypotheses(pts, su, sv, cl, continues, frame.shape, cfg.hand, sc.palm_offset_m,
+                          (sc.depth.near_m, sc.depth.far_m))
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
 
         def covered(p: np.ndarray) -> bool:
@@ -292,34 +320,41 @@ class SkinNode:
     def _evidence(self, cfg: Config, frame: Frame, hyps: list[Hypothesis], heads: list, faces: FaceBoxes | None,
                   arms: Arms | None, pts: np.ndarray, su: np.ndarray, sv: np.ndarray,
                   pred: tuple[np.ndarray, np.ndarray] | None) -> None:
-        """Reasons from outside the candidate's own shape: heads, detector boxes, the skeleton, the border."""
+        """Reasons from outside the candidate's own shape: heads, detector boxes, head shape, the skeleton."""
         face_boxes = faces.boxes_px if faces is not None else ()
         hf = cfg.face.head
         for hyp in hyps:
-            if hyp.reason is not None:
+            if hyp.reason not in (None, "too big"):
                 continue
             near_head = any(float(np.linalg.norm(hyp.position - t.position_m)) < cfg.face.radius_m
                             for t in heads)
             if near_head and cfg.face.remove_near_head:
-                hyp.reason = "face"
+                hyp.reason, hyp.detail = "face", "at a known head"
                 continue
             if face_boxes and float(in_boxes(su[hyp.idx], sv[hyp.idx], face_boxes).mean()) >= cfg.face.detector.overlap:
-                hyp.reason = "face"
+                hyp.reason, hyp.detail = "face", "in a face detector box"
                 continue
-            # A candidate a healthy skeleton hand agrees with is that hand, whatever its shape.
+            # A candidate a healthy skeleton hand agrees with is that hand, whatever its shape. Else a
+            # face-sized one, even one already too big or going on at both ends (hair above, the neck
+            # below), is tested for a head: a head found is kept as a track and removed from then on.
             on_hand = arms is not None and any(float(np.linalg.norm(hyp.position - a)) < 0.15 for a in arms.hands)
-            if hf.enabled and not on_hand and 0.08 <= hyp.size[0] <= 0.34:
+            if hf.enabled and not on_hand and 0.08 <= hyp.size[0] <= 0.34 and hyp.size[1] <= hf.max_width_m:
                 shape = head_shape(frame.depth_mm, frame.K, pts[hyp.idx].mean(axis=0).astype(np.float64),
                                    int(sv[hyp.idx].min()), hyp.surface_z, hf)
                 if shape.head:
                     hyp.reason, hyp.head = "face", True
+                    hyp.detail = (f"head-shaped: {100 * shape.face_w_m:.0f} cm wide, shoulders "
+                                  f"{100 * (shape.shoulders_w_m or 0):.0f} cm below")
                     centre = palm_centre(np.median(pts[hyp.idx], axis=0).astype(np.float64), HEAD_BEHIND_FACE_M)
                     self.heads.update(centre, frame.stamp_s, "shape")
                     continue
+            if hyp.reason is not None:
+                continue
             if arms is not None:
                 hyp.arm_distance_m = arms.distance(hyp.position)
                 if hyp.arm_distance_m > cfg.hand.arm_gate_m:
                     hyp.reason = "not on an arm"
+                    hyp.detail = f"{100 * hyp.arm_distance_m:.0f} cm from the nearer hand joint"
                     continue
 
     @staticmethod
@@ -345,7 +380,7 @@ class SkinNode:
                 position_m=vec3(hyp.position) or (0.0, 0.0, 0.0), points=int(hyp.idx.size), bbox_px=hyp.bbox,
                 distance_to_robot_m=float(np.linalg.norm(hyp.position - robot)),
                 size_m=(float(hyp.size[0]), float(hyp.size[1]), float(hyp.size[2])), status=status,  # type: ignore[arg-type]
-                reason=reason, score=round(score, 3), track=hyp.track, extremity=hyp.extremity,
+                reason=reason, score=round(score, 3), track=hyp.track, extremity=hyp.extremity, detail=hyp.detail,
                 arm_distance_m=None if hyp.arm_distance_m is None else round(hyp.arm_distance_m, 3)))
         return tuple(out)
 
@@ -385,6 +420,7 @@ class SkinNode:
                     self.track.reset()  # another hand: a new track, not a jump of the old one
                 self.track.update(frame.stamp_s, res.object_m, tc)
         self._adapt(cfg, frame, s, arms)
+        self._calibrate(cfg, frame, s, arms, joints)
         filtered = cov = vel = None
         if self.track.active:
             filtered = vec3(self.track.position())
@@ -392,6 +428,28 @@ class SkinNode:
             cov = tuple(float(x) for x in self.track.covariance().ravel())
         self.waiting_reason = res.reason if res.object_m is None else None
         return dataclasses.replace(res, filtered_m=filtered, covariance_m2=cov, velocity_m_s=vel, searched_px=searched)
+
+    def _calibrate(self, cfg: Config, frame: Frame, s: _Search, arms: Arms | None, joints: Joints | None) -> None:
+        """``calibration.mode: auto``: learn the person's skin from a vouched-for face (full-frame
+        searches, every ``CALIBRATE_EVERY`` frames), then from the followed hand when it is a whole,
+        confirmed hand on a healthy arm."""
+        if cfg.skin.calibration.mode != "auto" or s.cand is None or frame.seq % CALIBRATE_EVERY:
+            return
+        hyp = s.followed
+        if (hyp is not None and s.skin is not None and not hyp.extremity and hyp.confirmed
+                and (arms is None or (hyp.arm_distance_m or 0.0) <= 0.15)):
+            su, sv, _ = s.skin
+            self.calibrator.learn(frame.rgb[sv[hyp.idx], su[hyp.idx]], frame.stamp_s, "hand")
+        if s.result.roi_px is not None:
+            return
+        head = self._drop_behind_head(cfg, joints, frame)  # the followed person's: skeleton, else nearest
+        if head is None:
+            return
+        vouched = any(float(np.linalg.norm(t.position_m - head)) < 0.1 for t in
+                      self.heads.current(frame.stamp_s, cfg.face.head_max_age_s))
+        if vouched:
+            u, v, z = s.cand
+            self.calibrator.learn(face_pixels(frame.rgb, frame.K, np.asarray(head), u, v, z), frame.stamp_s, "face")
 
     def _adapt(self, cfg: Config, frame: Frame, s: _Search, arms: Arms | None) -> None:
         """Tune the colour ranges only from inside the followed hand's own silhouette (its skin pixels

@@ -59,7 +59,8 @@ def build_view(cfg: Config, frame: Frame, skin: SkinResult | None, joints: Joint
                           "joints": {}, "bones": [], "skin": None, "skeleton": None, "selected": None, "source": None}
     if skin is not None:
         ov["candidates"] = [{"bbox": [round(c * scale, 1) for c in cand.bbox_px], "points": cand.points,
-                             "status": cand.status, "reason": cand.reason, "score": cand.score,
+                             "status": cand.status, "reason": cand.reason, "detail": cand.detail,
+                             "score": cand.score,
                              "size_cm": [round(100 * x, 1) for x in cand.size_m], "track": cand.track,
                              "extremity": cand.extremity,
                              "robot_cm": round(100 * cand.distance_to_robot_m, 1),
@@ -87,6 +88,7 @@ def build_view(cfg: Config, frame: Frame, skin: SkinResult | None, joints: Joint
         ov["selected"] = _project(pose.position_m, K, scale)
         ov["source"] = pose.source
     return {"type": "view", "seq": frame.seq, "stamp": frame.stamp_s, "width": size[0], "height": size[1],
+            "frame_width": w, "frame_height": h,
             "jpeg": base64.b64encode(jpeg.tobytes()).decode() if ok else None,
             "mask": base64.b64encode(png.tobytes()).decode(), "overlays": ov}
 

@@ -82,6 +82,37 @@ def test_threshold_change_round_trips(server: ServerProcess, page: Page) -> None
         server.patch("/api/config", original)
 
 
+def test_calibration_from_the_face_and_from_a_drawn_box_previews_then_applies(server: ServerProcess,
+                                                                            page: Page) -> None:
+    original = server.get("/api/config").json()
+    page.goto(server.base + "/")
+    expect(page.locator("#badge")).to_have_attribute("data-state", "tracking", timeout=10_000)
+    expect(page.locator("#view-wrap")).not_to_have_attribute("data-seq", "-1", timeout=5_000)
+    try:
+        page.locator("#calib-face").click()
+        expect(page.locator("#calib-info")).to_contain_text("from the face", timeout=5_000)
+        pct = float(page.locator("#calib-preview").get_attribute("data-skin-pct") or "nan")
+        assert 0.0 < pct < 50.0  # a mask that is neither empty nor everything
+        # A box drawn on the live image (over the person) works the same way.
+        page.locator("#calib-box").click()
+        box = page.locator("#view").bounding_box()
+        assert box is not None
+        page.mouse.move(box["x"] + box["width"] * 0.2, box["y"] + box["height"] * 0.1)
+        page.mouse.down()
+        page.mouse.move(box["x"] + box["width"] * 0.8, box["y"] + box["height"] * 0.9, steps=4)
+        page.mouse.up()
+        expect(page.locator("#calib-info")).to_contain_text("from the box", timeout=5_000)
+        page.locator("#calib-face").click()
+        expect(page.locator("#calib-info")).to_contain_text("from the face", timeout=5_000)
+        page.locator("#calib-apply").click()
+        expect(page.locator("#calib-info")).to_contain_text("applied (calibration.mode fixed)", timeout=5_000)
+        cal = server.get("/api/config").json()["skin"]["calibration"]
+        assert cal["mode"] == "fixed" and len(cal["crcb_mean"]) == 2 and len(cal["crcb_cov"]) == 3
+        expect(page.locator("#badge")).to_have_attribute("data-state", "tracking", timeout=5_000)
+    finally:
+        server.patch("/api/config", original)
+
+
 def test_invalid_value_shows_the_server_error_and_changes_nothing(server: ServerProcess, page: Page) -> None:
     before = server.get("/api/config").json()
     page.goto(server.base + "/")

@@ -34,7 +34,7 @@ def test_a_hand_joined_to_its_forearm_is_found_at_the_free_end() -> None:
     pts, u, v, continues = _arm_and_hand()
     cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
     assert cl.count == 1  # one skin region: the colour test cannot tell the forearm from the hand
-    hyps = hypotheses(pts, u, v, cl, continues, (480, 640), CFG, 0.0)
+    hyps = hypotheses(pts, u, v, cl, lambda i: continues[i], (480, 640), CFG, 0.0)
     good = [h for h in hyps if h.reason is None]
     assert len(good) == 1 and good[0].extremity
     assert abs(good[0].position[0] - 0.37) < 0.06  # the fist's end, not the cut at the shoulder
@@ -56,8 +56,9 @@ def test_a_flat_board_is_flat_at_any_size_above_a_palm() -> None:
 def test_shape_score_prefers_a_palm_to_a_torso() -> None:
     pts, u, v, continues = _arm_and_hand(continues_at_shoulder=False)
     cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
-    whole = hypotheses(pts, u, v, cl, continues, (480, 640), HandConfig(max_size_m=1.0, max_width_m=1.0), 0.0)[0]
-    tip = next(h for h in hypotheses(pts, u, v, cl, continues, (480, 640), CFG, 0.0) if h.reason is None)
+    loose = HandConfig(max_size_m=1.0, max_width_m=1.0)
+    whole = hypotheses(pts, u, v, cl, lambda i: continues[i], (480, 640), loose, 0.0)[0]
+    tip = next(h for h in hypotheses(pts, u, v, cl, lambda i: continues[i], (480, 640), CFG, 0.0) if h.reason is None)
     assert shape_score(tip, CFG) > 0.9 > shape_score(whole, CFG)
 
 

@@ -92,7 +92,7 @@ def _score(rec: Recording, cfg: Config) -> tuple[int, float]:
 
 def test_adaptive_thresholds_follow_a_drift_that_breaks_fixed_ones() -> None:
     rec = synth_recording("lighting_drift", frames=150, seed=0)  # light skin, cool light at 3 s
-    fixed_miss, _ = _score(rec, Config())
+    fixed_miss, _ = _score(rec, apply_patch(Config(), {"skin": {"adaptive": {"enabled": False}}}))
     adaptive = apply_patch(Config(), {"skin": {"adaptive": {"enabled": True}}})
     ada_miss, ada_err = _score(rec, adaptive)
     assert fixed_miss >= 10  # fixed thresholds lose the hand in the cool light
