@@ -17,10 +17,13 @@ from __future__ import annotations
 import asyncio
 import json
 import math
+import os
 import platform
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
+from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -144,42 +147,66 @@ def check_targets(row: Row) -> list[dict[str, Any]]:
     return out
 
 
+def _run_unit(name: str, seed: int, frames: int, cfg_json: dict[str, Any], selectors: Sequence[str],
+              resolution: str) -> tuple[dict[str, dict[str, Any]], Trace]:
+    """One scenario and seed: render, then track once per selector (a process-pool job)."""
+    config = Config.model_validate(cfg_json)
+    rec = synth_recording(name, frames, seed, resolution, config.source.fps, config.robot.position_m)
+    assert rec.hand_gt is not None
+    skel = skeleton_track(rec, config)
+    per_sel: dict[str, np.ndarray] = {}
+    out: dict[str, dict[str, Any]] = {}
+    skin_est = np.full((len(rec), 3), np.nan)
+    for sel in selectors:
+        cfg = apply_patch(config, {"selector": {"mode": sel}})
+        run = asyncio.run(run_offline(rec, cfg, ("/hand_followed", "/object")))
+        est = _positions(run.messages["/hand_followed"])
+        skin_est = _positions(run.messages["/object"])
+        out[sel] = {"est": est, "gt": rec.hand_gt, "faces": rec.faces_gt, "skin": skin_est, "skel": skel,
+                    "times": run.frame_times_s, "selected": run.selected}
+        per_sel[sel] = est
+    return out, Trace(name, seed, rec.stamp, rec.hand_gt.astype(np.float64), skin_est, skel, per_sel)
+
+
 def evaluate(scenarios: Sequence[str], frames: int, seeds: int, config: Config,
              selectors: Sequence[str] = ("prox", "fusion"), resolution: str = "vga",
-             progress: Callable[[str], None] | None = None) -> tuple[list[Row], list[Trace]]:
-    """Score every scenario with every selector; seeds 0..seeds-1, ``frames`` frames each."""
+             progress: Callable[[str], None] | None = None, jobs: int | None = None) -> tuple[list[Row], list[Trace]]:
+    """Score every scenario with every selector; seeds 0..seeds-1, ``frames`` frames each.
+    Scenario runs are independent: ``jobs`` processes (default: the cores) share them out."""
+    units = [(name, seed) for name in scenarios for seed in range(seeds)]
+    total = len(units)
+    jobs = max(1, min(jobs or os.cpu_count() or 1, total))
+    cfg_json = config.model_dump(mode="json")
+    results: dict[tuple[str, int], tuple[dict[str, dict[str, Any]], Trace]] = {}
+    if progress is not None:
+        progress(f"0/{total} scenario runs")
+    if jobs == 1:
+        for k, (name, seed) in enumerate(units):
+            results[(name, seed)] = _run_unit(name, seed, frames, cfg_json, selectors, resolution)
+            if progress is not None:
+                progress(f"{k + 1}/{total} {name} seed {seed}")
+    else:
+        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+            futures = {pool.submit(_run_unit, name, seed, frames, cfg_json, selectors, resolution): (name, seed)
+                       for name, seed in units}
+            for k, fut in enumerate(as_completed(futures)):
+                name, seed = futures[fut]
+                results[(name, seed)] = fut.result()
+                if progress is not None:
+                    progress(f"{k + 1}/{total} {name} seed {seed}")
     rows, traces = [], []
-    total = len(scenarios) * seeds
-    done = 0
     for name in scenarios:
         acc: dict[str, dict[str, list[Any]]] = {s: {"est": [], "gt": [], "faces": [], "skin": [], "skel": [],
                                                     "times": [], "selected": []} for s in selectors}
         for seed in range(seeds):
-            if progress is not None:
-                progress(f"{done}/{total} {name} seed {seed}: rendering")
-            rec = synth_recording(name, frames, seed, resolution, config.source.fps, config.robot.position_m)
-            skel = skeleton_track(rec, config)
-            per_sel: dict[str, np.ndarray] = {}
-            skin_est = np.full((len(rec), 3), np.nan)
+            per_sel, trace = results[(name, seed)]
             for sel in selectors:
-                if progress is not None:
-                    progress(f"{done}/{total} {name} seed {seed}: tracking ({sel})")
-                cfg = apply_patch(config, {"selector": {"mode": sel}})
-                run = asyncio.run(run_offline(rec, cfg, ("/hand_followed", "/object")))
-                est = _positions(run.messages["/hand_followed"])
-                skin_est = _positions(run.messages["/object"])
-                a = acc[sel]
-                a["est"].append(est)
-                a["gt"].append(rec.hand_gt)
-                a["faces"].append(rec.faces_gt)
-                a["skin"].append(skin_est)
-                a["skel"].append(skel)
-                a["times"] += run.frame_times_s
-                a["selected"].append(run.selected)
-                per_sel[sel] = est
-            assert rec.hand_gt is not None
-            traces.append(Trace(name, seed, rec.stamp, rec.hand_gt.astype(np.float64), skin_est, skel, per_sel))
-            done += 1
+                for key, value in per_sel[sel].items():
+                    if key == "times":
+                        acc[sel]["times"] += value
+                    else:
+                        acc[sel][key].append(value)
+            traces.append(trace)
         for sel in selectors:
             a = acc[sel]
             est, gt = np.concatenate(a["est"]), np.concatenate(a["gt"]).astype(np.float64)
@@ -203,8 +230,6 @@ def evaluate(scenarios: Sequence[str], frames: int, seeds: int, config: Config,
             )
             row.targets = check_targets(row)
             rows.append(row)
-    if progress is not None:
-        progress(f"{total}/{total} done")
     return rows, traces
 
 
@@ -329,7 +354,7 @@ def run_eval(scenarios: str, frames: int | None, seeds: int, config: Config, rep
     traces: list[Trace] = []
     done = 0
     if names:
-        rows, traces = evaluate(names, frames or 300, seeds, config, progress=progress)
+        rows, traces = evaluate(names, frames or 300, seeds, config, progress=progress, jobs=jobs)
         done = len(names) * seeds
     random = None
     if random_episodes:

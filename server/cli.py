@@ -286,7 +286,7 @@ def parser() -> argparse.ArgumentParser:
                    help="also score N random episodes (the random scene suite)")
     e.add_argument("--seed", type=int, default=0, help="seed of the random suite")
     e.add_argument("--episodes", default=None, help="only these random episodes (comma-separated indices)")
-    e.add_argument("--jobs", type=_positive, default=None, help="processes for the random suite (default: cores)")
+    e.add_argument("--jobs", type=_positive, default=None, help="worker processes (default: cores)")
     e.add_argument("--config", help="config file")
     e.add_argument("--report", help="directory for report.json, report.md and the plots")
     e.set_defaults(fn=cmd_eval)

@@ -533,7 +533,7 @@ class Episode:
                 cls[i + 1] = BODY if idx == "0" else OTHER
             elif kind == "object":
                 cls[i + 1] = OBJECT
-        counts = np.bincount(res.ids.ravel() + 1, minlength=len(prims) + 1)[1:]
+        counts = res.counts
         seen: dict[str, int] = {}
         for tag, n in zip(tags, counts, strict=True):
             if tag:

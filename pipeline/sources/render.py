@@ -102,6 +102,20 @@ class RenderResult:
     z_m: np.ndarray  # (H,W) true depth, inf where nothing
     rgb: np.ndarray  # (H,W,3) float, before sensor noise
     ids: np.ndarray  # (H,W) int16 index into prims, -1 background
+    counts: np.ndarray = field(default_factory=lambda: np.zeros(0, np.intp))  # visible pixels per prim
+
+
+_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+
+
+@dataclass(frozen=True)
+class _Hit:
+    """What the shading pass needs of a prim the depth pass drew."""
+
+    bbox: tuple[int, int, int, int]
+    o: np.ndarray  # camera centre in unit-shape coordinates
+    m: np.ndarray  # camera offset -> unit-shape coordinates
+    rot_c: np.ndarray  # local -> camera
 
 
 @dataclass(frozen=True)
@@ -134,6 +148,8 @@ class Renderer:
         # Rays with z = 1 in the camera frame: a hit at ray parameter t has depth z = t.
         self.rays = np.stack([(u - self.K[0, 2]) / self.K[0, 0], (v - self.K[1, 2]) / self.K[1, 1],
                               np.ones_like(u)], axis=-1)
+        self._ray_x = (np.arange(self.width, dtype=np.float64) - self.K[0, 2]) / self.K[0, 0]
+        self._ray_y = (np.arange(self.height, dtype=np.float64) - self.K[1, 2]) / self.K[1, 1]
         self._bg_z, self._bg_rgb = self._background()
         rng = np.random.default_rng([seed, 7])
         shape = (self.height, self.width)
@@ -165,73 +181,129 @@ class Renderer:
                           np.asarray(self.room.wall_rgb) - 12 * (hit[..., 2:3] > 1.0))
         return z, rgb.astype(np.float32)
 
-    def _bbox(self, centre_c: np.ndarray, radius: float) -> tuple[int, int, int, int] | None:
-        corners = centre_c + radius * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        if corners[:, 2].max() <= 0.05:
-            return None
-        z = np.maximum(corners[:, 2], 0.05)
-        u = self.K[0, 0] * corners[:, 0] / z + self.K[0, 2]
-        v = self.K[1, 1] * corners[:, 1] / z + self.K[1, 2]
-        u0, u1 = max(int(u.min()), 0), min(math.ceil(u.max()) + 1, self.width)
-        v0, v1 = max(int(v.min()), 0), min(math.ceil(v.max()) + 1, self.height)
+    def _bbox(self, centre_c: np.ndarray, rot_c: np.ndarray, semi: np.ndarray, box: bool,
+              radius: float) -> tuple[int, int, int, int] | None:
+        """Pixel bounds of a prim. An ellipsoid wholly in front of the camera: the exact bounds of
+        its image (tangent lines of the projected dual quadric); a box: its corners projected;
+        otherwise the bounds of its bounding sphere's cube, clamped near the camera."""
+        signs = _SIGNS
+        if not box and centre_c[2] - radius > 0.05:
+            # Dual quadric of the ellipsoid, projected: C* = K [I|0] Q* [I|0]^T K^T. The lines
+            # u = const tangent to the image ellipse solve C*00 - 2u C*02 + u^2 C*22 = 0.
+            a_inv = (rot_c * semi**2) @ rot_c.T
+            c_star = self.K @ (a_inv - np.outer(centre_c, centre_c)) @ self.K.T
+            bounds = []
+            for k in (0, 1):
+                disc = c_star[k, 2] ** 2 - c_star[k, k] * c_star[2, 2]
+                root = math.sqrt(max(disc, 0.0))
+                bounds.append(((c_star[k, 2] - root) / c_star[2, 2], (c_star[k, 2] + root) / c_star[2, 2]))
+            (ua, ub), (va, vb) = bounds
+            u_lo, u_hi, v_lo, v_hi = min(ua, ub), max(ua, ub), min(va, vb), max(va, vb)
+        else:
+            cube = centre_c + radius * signs
+            if cube[:, 2].max() <= 0.05:
+                return None
+            obb = centre_c + (signs * semi) @ rot_c.T
+            corners = obb if box and obb[:, 2].min() > 0.05 else cube
+            z = np.maximum(corners[:, 2], 0.05)
+            u = self.K[0, 0] * corners[:, 0] / z + self.K[0, 2]
+            v = self.K[1, 1] * corners[:, 1] / z + self.K[1, 2]
+            u_lo, u_hi, v_lo, v_hi = u.min(), u.max(), v.min(), v.max()
+        u0, u1 = max(int(u_lo), 0), min(math.ceil(u_hi) + 1, self.width)
+        v0, v1 = max(int(v_lo), 0), min(math.ceil(v_hi) + 1, self.height)
         if u0 >= u1 or v0 >= v1:
             return None
         return u0, v0, u1, v1
 
-    def _shade(self, prim: Prim, local: np.ndarray, normal_c: np.ndarray) -> np.ndarray:
-        lambert = np.clip(normal_c @ self._light, 0.0, 1.0)[:, None]
-        colour = (np.broadcast_to(prim.colour, local.shape).copy() if prim.texture is None
-                  else prim.texture(local, prim.colour))
-        return colour * (0.55 + 0.45 * lambert)
-
-    def _raycast(self, pid: int, prim: Prim, out: RenderResult) -> None:
+    def _depth_pass(self, pid: int, prim: Prim, z_m: np.ndarray, ids: np.ndarray) -> _Hit | None:
+        """Ray-cast one prim into the depth and id buffers (no shading: that is done once per
+        visible pixel afterwards, not for every prim a later one hides)."""
         c = self.R_wc.T @ (prim.centre - self.C)
         rot_c = self.R_wc.T @ prim.rot
         radius = float(np.linalg.norm(prim.semi)) if prim.box else float(prim.semi.max())
-        bb = self._bbox(c, radius)
+        bb = self._bbox(c, rot_c, prim.semi, prim.box, radius)
         if bb is None:
-            return
+            return None
         u0, v0, u1, v1 = bb
         m = (rot_c / prim.semi).T  # camera offset -> unit-shape coordinates (S^-1 R^T)
-        d = self.rays[v0:v1, u0:u1] @ m.T
         o = m @ (-c)
+        # A ray is (x, y, 1) with x depending on the column only and y on the row only, so every
+        # per-pixel term is an outer sum of a row vector and a column vector (no (H,W,3) arrays).
+        x = self._ray_x[u0:u1][None, :]
+        y = self._ray_y[v0:v1][:, None]
         if prim.box:
+            tmin = np.full((v1 - v0, u1 - u0), -np.inf)
+            tmax = np.full((v1 - v0, u1 - u0), np.inf)
             with np.errstate(divide="ignore", invalid="ignore"):
-                t1 = (-1.0 - o) / d
-                t2 = (1.0 - o) / d
-            tmin = np.nanmax(np.minimum(t1, t2), axis=-1)
-            tmax = np.nanmin(np.maximum(t1, t2), axis=-1)
-            hit = (tmax >= tmin) & (tmin > 0)
-            t = np.where(hit, tmin, np.inf)
+                for k in range(3):
+                    dk = x * m[k, 0] + y * m[k, 1] + m[k, 2]
+                    t1 = (-1.0 - o[k]) / dk
+                    t2 = (1.0 - o[k]) / dk
+                    np.fmax(tmin, np.minimum(t1, t2), out=tmin)
+                    np.fmin(tmax, np.maximum(t1, t2), out=tmax)
+            t = tmin
+            front = (tmax >= tmin) & (tmin > 0)
         else:
-            a = np.einsum("ijk,ijk->ij", d, d)
-            b = 2.0 * (d @ o)
+            q = m.T @ m  # |d|^2 = r^T Q r
+            a = (q[0, 0] * x + 2.0 * q[0, 1] * y + 2.0 * q[0, 2]) * x + (q[1, 1] * y + 2.0 * q[1, 2]) * y + q[2, 2]
+            om = o @ m
+            b = 2.0 * (om[0] * x + om[1] * y + om[2])
             disc = b * b - 4.0 * a * (float(o @ o) - 1.0)
-            hit = disc > 0
-            t = np.full(a.shape, np.inf)
-            t[hit] = (-b[hit] - np.sqrt(disc[hit])) / (2.0 * a[hit])
-        zroi = out.z_m[v0:v1, u0:u1]
-        front = hit & (t > 0) & (t < zroi)
+            front = disc > 0
+            with np.errstate(invalid="ignore"):
+                t = (-b - np.sqrt(disc)) / (2.0 * a)
+            front &= t > 0
+        zroi = z_m[v0:v1, u0:u1]
+        front &= t < zroi
         if not front.any():
+            return None
+        np.copyto(zroi, t, where=front)
+        np.copyto(ids[v0:v1, u0:u1], pid, where=front)
+        return _Hit(bb, o, m, rot_c)
+
+    def _shade_all(self, prims: list[Prim], hits: list[_Hit | None], out: RenderResult) -> None:
+        """Shade every visible pixel once: Lambert over the prim's colour or texture.
+
+        Visible pixels are sorted by prim id (a radix sort), so each prim's pixels are one
+        contiguous run worked on with that prim's scalars: no per-pixel gathers of parameters.
+        Lambert needs no camera-frame normal: for an ellipsoid with local hit point l (unit
+        sphere), the normal is n = R S^-1 l, so n . L = l . (S^-1 R^T L) and |n|^2 = sum l_k^2 / s_k^2;
+        for a box face it is the sign of the dominant axis times (R^T L) on that axis."""
+        ids = out.ids.ravel()
+        flat = np.flatnonzero(ids >= 0)
+        out.counts = np.zeros(len(prims), np.intp)
+        if flat.size == 0:
             return
-        tf = t[front]
-        local = o + tf[:, None] * d[front]
-        if prim.box:
-            axis = np.argmax(np.abs(local), axis=1)
-            n_local = np.zeros_like(local)
-            n_local[np.arange(local.shape[0]), axis] = np.sign(local[np.arange(local.shape[0]), axis])
-            normal = n_local @ rot_c.T
-        else:
-            normal = (local / prim.semi) @ rot_c.T
-            normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-        zroi[front] = tf
-        out.rgb[v0:v1, u0:u1][front] = self._shade(prim, local, normal)
-        out.ids[v0:v1, u0:u1][front] = pid
+        order = np.argsort(ids[flat], kind="stable")
+        flat = flat[order]
+        bounds = np.searchsorted(ids[flat], np.arange(len(prims) + 1))
+        out.counts = np.diff(bounds)
+        t_all = out.z_m.ravel()[flat]  # rays have z = 1: the ray parameter is the depth
+        x_all = self._ray_x[flat % self.width]
+        y_all = self._ray_y[flat // self.width]
+        colour = np.empty((flat.size, 3))
+        for i, (prim, hit) in enumerate(zip(prims, hits, strict=True)):
+            a, b = bounds[i], bounds[i + 1]
+            if hit is None or a == b:
+                continue
+            t, x, y, m = t_all[a:b], x_all[a:b], y_all[a:b], hit.m
+            local = np.stack([hit.o[k] + t * (m[k, 0] * x + m[k, 1] * y + m[k, 2]) for k in range(3)], axis=1)
+            w = hit.rot_c.T @ self._light
+            if prim.box:
+                axis = np.argmax(np.abs(local), axis=1)
+                lambert = np.sign(local[np.arange(b - a), axis]) * w[axis]
+            else:
+                q = 1.0 / prim.semi
+                lambert = (local @ (w * q)) / np.sqrt((local * local) @ (q * q))
+            np.clip(lambert, 0.0, 1.0, out=lambert)
+            base = prim.colour if prim.texture is None else prim.texture(local, prim.colour)
+            np.multiply(base, (0.55 + 0.45 * lambert)[:, None], out=colour[a:b])
+        out.rgb.reshape(-1, 3)[flat] = colour
 
     def render(self, prims: list[Prim]) -> RenderResult:
         out = RenderResult(self._bg_z.copy(), self._bg_rgb.copy(), np.full(self._bg_z.shape, -1, np.int16))
-        for pid, prim in enumerate(prims):
-            self._raycast(pid, prim, out)
+        hits = [self._depth_pass(pid, prim, out.z_m, out.ids) for pid, prim in enumerate(prims)]
+        self._shade_all(prims, hits, out)
         return out
 
     def sensor(self, res: RenderResult, index: int) -> tuple[np.ndarray, np.ndarray]:
@@ -248,7 +320,7 @@ class Renderer:
         edge[:, 2:] |= edge[:, 1:-1]
         # Very dark surfaces return too little infrared: many of their pixels have no reading.
         rgb = res.rgb.astype(np.float32, copy=False)
-        dark = rgb.sum(axis=2) < np.float32(3 * 28.0)
+        dark = (rgb[..., 0] + rgb[..., 1] + rgb[..., 2]) < np.float32(3 * 28.0)  # not sum(axis=2): 10x slower
         holes = edge | (dark & self._dark_holes[k])
         depth = (z * np.float32(1000.0) + np.float32(0.5)).astype(np.uint16)
         depth[~valid | holes] = 0

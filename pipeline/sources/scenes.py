@@ -570,7 +570,7 @@ class SyntheticScene:
         rgb, depth = self.renderer.sensor(res, index)
 
         joints_c = self.renderer.to_camera(jt_w)
-        visible = np.bincount(res.ids.ravel() + 1, minlength=len(prims) + 1)[1:]
+        visible = res.counts
         seen = {p.tag: int(visible[i]) for i, p in enumerate(prims) if p.tag}
         hands = [joints_c[J[f"{side}_hand"]] for side in ("left", "right")
                  if seen.get(f"hand:0:{side}", 0) >= self._min_px]
