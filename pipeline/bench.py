@@ -220,7 +220,24 @@ TARGETS = [
     ("VGA graph / floor", lambda r: r["summary"]["vga"]["graph_over_floor"], "<=", 4.0),
     ("VGA baseline / graph", lambda r: r["summary"]["vga"]["baseline_over_graph"], ">=", 10.0),
     ("latency p99, 1 client (ms)", lambda r: r.get("latency", {}).get("1", {}).get("p99_ms", float("nan")), "<=", 10.0),
+    ("QVGA / VGA main path p50",
+     lambda r: r["summary"]["qvga"]["graph"]["p50_ms"] / r["summary"]["vga"]["graph"]["p50_ms"], "<=", 0.6),
+    ("live server CPU per frame, 1 client (ms)", lambda r: _live(r, "server", "1", "cpu_ms_per_frame"), "<=", 2.0),
+    ("live server CPU / floor, 1 client", lambda r: _live(r, "server_over_floor", "1"), "<=", 4.5),
+    ("live server CPU per frame, 20 clients (ms)", lambda r: _live(r, "server", "20", "cpu_ms_per_frame"), "<=", 3.0),
+    ("track per frame (ms)", lambda r: _live(r, "track", "ms_per_frame"), "<=", 2.5),
+    ("track / (main path compute x 1.5)", lambda r: _live(r, "track", "ms_per_frame")
+     / (1.5 * r["summary"]["vga"]["graph"]["p50_ms"]), "<=", 1.0),
 ]
+
+
+def _live(r: dict[str, Any], *keys: str) -> float:
+    v: Any = r.get("live")
+    for k in keys:
+        if not isinstance(v, dict) or k not in v:
+            return float("nan")
+        v = v[k]
+    return float(v)
 
 
 def check(result: dict[str, Any]) -> list[dict[str, Any]]:
@@ -269,6 +286,15 @@ def report(result: dict[str, Any]) -> str:
         for k, v in lat.items():
             lines.append(f"- capture to client latency, {k} client(s): p50 {v['p50_ms']:.2f} ms, p99 "
                          f"{v['p99_ms']:.2f} ms over {v['messages']} messages")
+    live = result.get("live")
+    if live:
+        srv, tr = live["server"], live["track"]
+        for k, v in srv.items():
+            lines.append(f"- live server (replay VGA at 30 Hz, {k} client(s)): {v['cpu_ms_per_frame']:.2f} ms CPU per "
+                         f"published frame, whole process ({live['server_over_floor'][k]:.1f}x the floor of "
+                         f"{live['floor']['p50_ms']:.2f} ms), {v['published_hz']:.1f} Hz published")
+        lines.append(f"- `track` on the same recording: {tr['ms_per_frame']:.2f} ms per frame ({tr['fps']:.0f} "
+                     f"frames/s, {live['track_over_floor']:.1f}x the floor)")
     m = result["machine"]
     lines.append(f"- machine: {m['cpu']}, {m['cores']} cores (benchmark on one), Python {m['python']}, "
                  f"{result['frames']} frames per case")

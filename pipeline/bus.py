@@ -86,6 +86,10 @@ class Bus:
                     text = json.dumps(msg, separators=(",", ":"), allow_nan=False)
                 sub.push(text)
 
+    def wanted(self, topic: str) -> bool:
+        """Does any reader subscribe to ``topic``? (Publishers skip building what nobody reads.)"""
+        return any(sub.wants(topic) for sub in self._subs)
+
     def latest(self, topic: str) -> dict[str, Any] | None:
         return self._latest.get(topic)
 

@@ -241,18 +241,18 @@ class SourceStage(Stage):
 
     async def _wait_done(self) -> None:
         assert self.done is not None
-        deadline = self.graph.clock() + self.graph.lockstep_timeout_s
-        while True:
-            value = self.done.value
-            if value is not None and getattr(value, "seq", -1) >= self._last_seq:
+        done = self.done
+
+        def finished() -> bool:
+            # The frame left the graph, or a node failed on it (it never will).
+            return (getattr(done.value, "seq", -1) >= self._last_seq
+                    or self.graph.failures != self._failures_at_emit)
+
+        if await self.graph.until(finished, (done,)):
+            if getattr(done.value, "seq", -1) >= self._last_seq:
                 self.graph.frame_times_s.append(time.perf_counter() - self._emit_t)
-                return
-            if self.graph.failures != self._failures_at_emit:
-                return  # a node failed on this frame: it will never leave the graph
-            if self.graph.clock() > deadline:
-                log.warning("frame %d did not leave the graph in time", self._last_seq)
-                return
-            await asyncio.sleep(0.0005)
+        else:
+            log.warning("frame %d did not leave the graph in time", self._last_seq)
 
     async def step(self) -> None:
         if self._pending is not None:
@@ -271,7 +271,10 @@ class SourceStage(Stage):
                 await asyncio.sleep(delay)
             self._next_t += period
         t0 = time.perf_counter()
-        frame = await self._call(self.source.read)
+        # A source that only hands over frames from memory is read on the loop: a thread hop
+        # would cost more than the read. Drivers and the render worker may block: off the loop.
+        frame = self.source.read() if getattr(self.source, "blocking", True) is False else \
+            await self._call(self.source.read)
         if frame is None:
             raise EndOfStream
         problem = self.check(frame) if self.check is not None else None
@@ -327,11 +330,13 @@ class MapStage(Stage):
             # Offline: wait for the side inputs this frame needs, so results are deterministic.
             cfg = self.graph.config
             need = [seq if s.required is None else s.required(seq, cfg) for s in self._sides]
-            deadline = self.graph.clock() + self.graph.lockstep_timeout_s
-            while any(n >= 0 and getattr(s.slot.value, "seq", -1) < n for s, n in zip(self._sides, need, strict=True)):
-                if self.graph.clock() > deadline or self.graph.failures != self._failures_seen:
-                    break
-                await asyncio.sleep(0.0002)
+
+            def ready() -> bool:
+                return (all(n < 0 or getattr(s.slot.value, "seq", -1) >= n
+                            for s, n in zip(self._sides, need, strict=True))
+                        or self.graph.failures != self._failures_seen)
+
+            await self.graph.until(ready, self.sides)
         return [s.value for s in self.sides]
 
     async def step(self) -> None:
@@ -403,6 +408,7 @@ class Graph:
         self.end_of_stream = asyncio.Event()
         self._tasks: list[asyncio.Task[None]] = []
         self.failures = 0
+        self._failed = asyncio.Event()
         self.frame_times_s: list[float] = []  # lockstep: time each frame spent in the graph
         self.started_at: float | None = None
 
@@ -430,6 +436,26 @@ class Graph:
 
     def on_failure(self, name: str) -> None:
         self.failures += 1  # lockstep stages stop waiting for a frame a node failed on
+        self._failed.set()
+        self._failed = asyncio.Event()
+
+    async def until(self, condition: Callable[[], bool], slots: Sequence[Slot[Any]]) -> bool:
+        """Lockstep: wait until ``condition()`` holds, re-checking whenever one of ``slots`` gets a
+        value or a node fails (no polling: a polling loop would take the GIL from the very nodes
+        it waits for). False after ``lockstep_timeout_s``."""
+        deadline = self.clock() + self.lockstep_timeout_s
+        while not condition():
+            left = deadline - self.clock()
+            if left <= 0:
+                return False
+            # Events are taken before the next check, on the loop thread: no put can slip between.
+            waits = [asyncio.ensure_future(e.wait()) for e in (*(s._changed for s in slots), self._failed)]
+            try:
+                await asyncio.wait(waits, timeout=left, return_when=asyncio.FIRST_COMPLETED)
+            finally:
+                for w in waits:
+                    w.cancel()
+        return True
 
     async def start(self) -> None:
         if self._tasks:

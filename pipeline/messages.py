@@ -7,6 +7,8 @@ message is built: a message is shared by every consumer of its slot.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -17,14 +19,18 @@ HandSource = Literal["skin", "skeleton", "fused"]
 HandState = Literal["tracking", "waiting"]
 
 
-def vec3(a: np.ndarray | None) -> Vec3 | None:
-    """A finite 3-vector as a tuple of floats, or None when absent or not finite."""
+def vec3(a: np.ndarray | Sequence[float] | None) -> Vec3 | None:
+    """A finite 3-vector as a tuple of floats, or None when absent or not finite. (Called a few
+    dozen times a frame: plain floats and ``math.isfinite``, not numpy, for three numbers.)"""
     if a is None:
         return None
-    arr = np.asarray(a, dtype=np.float64).reshape(3)
-    if not np.all(np.isfinite(arr)):
+    vals = a.reshape(3).tolist() if isinstance(a, np.ndarray) else list(a)
+    if len(vals) != 3:
+        raise ValueError(f"expected 3 values, got {len(vals)}")
+    x, y, z = float(vals[0]), float(vals[1]), float(vals[2])
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         return None
-    return (float(arr[0]), float(arr[1]), float(arr[2]))
+    return (x, y, z)
 
 
 @dataclass(frozen=True, eq=False)

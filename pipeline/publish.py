@@ -104,6 +104,8 @@ class BranchPublisher:
 
     def process(self, cfg: Config, item: SkinResult | Joints) -> None:
         fid = cfg.camera.frame_id
+        if isinstance(item, Joints) and not any(self.bus.wanted(t) for t in JOINT_TOPICS):
+            return  # fifteen messages a frame that no reader asked for
         msgs = [object_message(item, fid)] if isinstance(item, SkinResult) else joint_messages(item, fid)
         for m in msgs:
             self.bus.publish(m["topic"], m)

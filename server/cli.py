@@ -190,6 +190,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     latency = None if args.no_latency else (lambda: measure_latency(seconds=args.latency_seconds))
     result = run_bench(args.frames, progress=progress, latency=latency)
+    if not args.no_live:
+        from server.livecost import measure_live
+
+        progress("the live path: serve replaying VGA at 30 Hz (1 and 20 clients), track, the floor")
+        result["live"] = measure_live(args.frames, seconds=args.live_seconds)
     text = report(result)
     print(text)
     write(result, Path(args.out))
@@ -306,6 +311,8 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default="bench.json", help="where to write the results (JSON)")
     b.add_argument("--no-latency", action="store_true", help="skip the capture-to-client latency run")
     b.add_argument("--latency-seconds", type=float, default=5.0, help="seconds per client count")
+    b.add_argument("--no-live", action="store_true", help="skip the live-path CPU run (serve, track)")
+    b.add_argument("--live-seconds", type=float, default=10.0, help="seconds of CPU measurement per client count")
     b.set_defaults(fn=cmd_bench)
 
     c = sub.add_parser("convert", help="convert a ROS 1/ROS 2/MCAP bag to the .npz recording format")

@@ -10,8 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 _BITS = 21
@@ -40,6 +38,31 @@ def voxel_keys(points: np.ndarray, voxel_m: float) -> np.ndarray:
     return (k[:, 0] << (2 * _BITS)) | (k[:, 1] << _BITS) | k[:, 2]
 
 
+def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
+    """Connected components of an undirected graph on nodes 0..n-1 given as (E,2) edges: the
+    same labels as scipy's ``connected_components`` (numbered in order of each component's lowest
+    node), by hooking roots to the lower root and pointer jumping. For the few hundred voxels of
+    a frame this is a few vectorised passes, where scipy's sparse-matrix set-up alone costs more."""
+    parent = np.arange(n)
+    if len(pairs):
+        i, j = pairs[:, 0], pairs[:, 1]
+        while True:
+            ri, rj = parent[i], parent[j]
+            differ = ri != rj
+            if not differ.any():
+                break
+            # Hook every root to the lowest root it is joined to (pointers only ever go down, so no
+            # cycles), then jump pointers until every node points at its root.
+            np.minimum.at(parent, np.maximum(ri[differ], rj[differ]), np.minimum(ri[differ], rj[differ]))
+            while True:
+                up = parent[parent]
+                if np.array_equal(up, parent):
+                    break
+                parent = up
+    roots, labels = np.unique(parent, return_inverse=True)
+    return int(roots.size), labels
+
+
 def euclidean_clusters(points: np.ndarray, voxel_m: float, tolerance_m: float, min_points: int,
                        max_points: int) -> Clusters:
     """Cluster (M,3) points; keep clusters of min_points..max_points, largest first."""
@@ -51,8 +74,7 @@ def euclidean_clusters(points: np.ndarray, voxel_m: float, tolerance_m: float, m
     sums = np.stack([np.bincount(inverse, weights=points[:, i], minlength=n) for i in range(3)], axis=1)
     centroids = sums / counts[:, None]
     pairs = cKDTree(centroids).query_pairs(tolerance_m, output_type="ndarray")
-    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    ncomp, vox_label = connected_components(graph, directed=False)
+    ncomp, vox_label = components(n, pairs)
     point_label = vox_label[inverse]
     sizes = np.bincount(point_label, minlength=ncomp)
     keep = np.flatnonzero((sizes >= min_points) & (sizes <= max_points))

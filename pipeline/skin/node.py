@@ -490,5 +490,5 @@ class SkinNode:
             return
         u, v, z = s.cand
         sel = (np.abs(u - hu) < r_px) & (np.abs(v - hv) < r_px) & (np.abs(z - (head[2] - 0.08)) < 0.06)
-        self.tuner.update(sc, frame.rgb[v[sel], u[sel]], gate_scale=2.5, percentiles=(15.0, 85.0))
+        self.tuner.update(sc, frame.rgb[v[sel], u[sel]], gate_scale=2.5, pcts=(15.0, 85.0))
 

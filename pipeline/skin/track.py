@@ -8,7 +8,6 @@ bit) plus ``roi_sigmas`` predicted standard deviations, converted to pixels at t
 from __future__ import annotations
 
 import numpy as np
-from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 
 from pipeline.config import TrackConfig
@@ -60,7 +59,10 @@ class HandTrack:
         for i in POS:
             f[i, i + 1] = dt
         self.kf.F = f
-        self.kf.Q = Q_discrete_white_noise(dim=2, dt=dt, var=cfg.accel_noise**2, block_size=3, order_by_dim=True)
+        # filterpy's Q_discrete_white_noise(dim=2, block_size=3), the same numbers without its
+        # generic block_diag (a third of this node's bookkeeping at 30 Hz).
+        q = np.array([[0.25 * dt**4, 0.5 * dt**3], [0.5 * dt**3, dt**2]])
+        self.kf.Q = np.kron(np.eye(3), q) * cfg.accel_noise**2
         self.kf.predict()
         self.last_t = t
         return self.position(), self.covariance()

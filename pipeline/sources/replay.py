@@ -17,6 +17,7 @@ class ReplaySource:
     recorded stamps and sequence numbers. At the end: loop, or ``None`` (end of stream)."""
 
     name = "capture"
+    blocking = False  # frames come from memory: read on the event loop, no thread hop
 
     def __init__(self, recording: Recording | str | Path, *, realtime: bool = True, loop: bool = False,
                  speed: float = 1.0):
@@ -27,6 +28,7 @@ class ReplaySource:
         self.speed = speed
         self._i = 0
         self._seq = 0
+        self._period: float | None = None
 
     @property
     def recording(self) -> Recording:
@@ -48,10 +50,11 @@ class ReplaySource:
     def period_s(self) -> float | None:
         if not self.realtime:
             return None
-        st = self.recording.stamp
-        d = np.diff(st)
-        period = float(np.median(d)) if d.size and np.median(d) > 0 else 1.0 / 30.0
-        return period / self.speed
+        if self._period is None:  # once: asked before every frame
+            d = np.diff(self.recording.stamp)
+            med = float(np.median(d)) if d.size else 0.0
+            self._period = med if med > 0 else 1.0 / 30.0
+        return self._period / self.speed
 
     def read(self) -> Frame | None:
         rec = self.recording
