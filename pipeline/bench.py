@@ -226,14 +226,15 @@ TARGETS = [
     ("live server CPU / floor, 1 client", lambda r: _live(r, "server_over_floor", "1"), "<=", 4.5),
     ("live server CPU per frame, 20 clients (ms)", lambda r: _live(r, "server", "20", "cpu_ms_per_frame"), "<=", 3.0),
     ("track per frame (ms)", lambda r: _live(r, "track", "ms_per_frame"), "<=", 2.5),
+    ("demo with the status page open (Hz, mean over the run)", lambda r: _live(r, "demo", "mean_hz"), ">=", 29.0),
     ("track / (main path compute x 1.5)", lambda r: _live(r, "track", "ms_per_frame")
      / (1.5 * r["summary"]["vga"]["graph"]["p50_ms"]), "<=", 1.0),
 ]
 
 
 def _live(r: dict[str, Any], *keys: str) -> float:
-    v: Any = r.get("live")
-    for k in keys:
+    v: Any = r.get("demo") if keys[0] == "demo" else r.get("live")
+    for k in keys[1:] if keys[0] == "demo" else keys:
         if not isinstance(v, dict) or k not in v:
             return float("nan")
         v = v[k]
@@ -295,6 +296,11 @@ def report(result: dict[str, Any]) -> str:
                          f"{live['floor']['p50_ms']:.2f} ms), {v['published_hz']:.1f} Hz published")
         lines.append(f"- `track` on the same recording: {tr['ms_per_frame']:.2f} ms per frame ({tr['fps']:.0f} "
                      f"frames/s, {live['track_over_floor']:.1f}x the floor)")
+    demo = result.get("demo")
+    if demo:
+        lines.append(f"- the demo (synthetic scene, rendered live) with the status page open in Chromium: "
+                     f"{demo['mean_hz']:.2f} Hz over {demo['seconds']:.0f} s (slowest second {demo['min_hz_1s']:.1f} "
+                     f"Hz); the server with its render worker used {demo['server_cpu_pct']:.0f} % of one core")
     m = result["machine"]
     lines.append(f"- machine: {m['cpu']}, {m['cores']} cores (benchmark on one), Python {m['python']}, "
                  f"{result['frames']} frames per case")

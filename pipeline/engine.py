@@ -13,6 +13,7 @@ frame is processed exactly once, as fast as the nodes allow, with the same nodes
 from __future__ import annotations
 
 import asyncio
+import bisect
 import logging
 import time
 from collections import deque
@@ -55,8 +56,12 @@ class Slot(Generic[T]):
         return self.version, self.value
 
 
+# Processing-time histogram bounds (seconds), for /metrics: sub-millisecond nodes to a slow camera.
+HIST_BOUNDS_S = (0.0002, 0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 1.0)
+
+
 class NodeStats:
-    """Rate, processing-time percentiles, output age and state of one node."""
+    """Rate, processing-time percentiles and histogram, output age and state of one node."""
 
     RATE_WINDOW_S = 2.0
 
@@ -73,9 +78,13 @@ class NodeStats:
         self.bad = 0
         self.last_output: float | None = None
         self.last_error_at: float | None = None
+        self.hist_counts = [0] * (len(HIST_BOUNDS_S) + 1)  # per bucket (not cumulative); last: +Inf
+        self.hist_sum_s = 0.0
 
     def record(self, duration_s: float) -> None:
         now = self._clock()
+        self.hist_counts[bisect.bisect_left(HIST_BOUNDS_S, duration_s)] += 1
+        self.hist_sum_s += duration_s
         self._durations.append(duration_s)
         self._outputs.append(now)
         self.last_output = now

@@ -8,6 +8,8 @@ if [ ! -x .venv/bin/python ]; then
 fi
 if [ "${1:-}" = "--test" ]; then
   .venv/bin/pip install --quiet --disable-pip-version-check -e '.[test]'
+  # roslibjs for the browser test of /rosbridge (from the npm registry, integrity-checked).
+  .venv/bin/python scripts/fetch_roslib.py
   # Browser tests drive Debian's Chromium (Playwright cannot download its own browser here).
   if ! command -v chromium >/dev/null 2>&1; then
     if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi

@@ -11,6 +11,7 @@ from pathlib import Path
 from fastapi import FastAPI
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 
 from pipeline.config import Config
 from pipeline.graph import TrackingGraph, build_graph
@@ -18,6 +19,7 @@ from server import security
 from server.routes import calibration as calibration_routes
 from server.routes import config as config_routes
 from server.routes import health as health_routes
+from server.routes import metrics as metrics_routes
 from server.routes import rosbridge as rosbridge_routes
 from server.routes import stream as stream_routes
 from server.routes import view as view_routes
@@ -44,7 +46,9 @@ def create_app(config: Config, graph: TrackingGraph | None = None, config_path: 
         finally:
             await g.stop()
 
-    app = FastAPI(
+    # The API pages (/docs, /redoc) from assets shipped in fastapi-offline, not a CDN: the robot's
+    # network is often offline.
+    app = FastAPIOffline(
         title="handtrack",
         summary="Real-time 3D hand tracking for robot hand-over: skeleton + skin branches, prox selector.",
         version="0.1.0",
@@ -52,6 +56,7 @@ def create_app(config: Config, graph: TrackingGraph | None = None, config_path: 
     )
     app.include_router(config_routes.router)
     app.include_router(health_routes.router)
+    app.include_router(metrics_routes.router)
     app.include_router(calibration_routes.router)
     app.include_router(stream_routes.router)
     app.include_router(view_routes.router)

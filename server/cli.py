@@ -195,6 +195,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         progress("the live path: serve replaying VGA at 30 Hz (1 and 20 clients), track, the floor")
         result["live"] = measure_live(args.frames, seconds=args.live_seconds)
+    if not args.no_demo:
+        from server.livecost import CHROMIUM, demo_rate
+
+        if Path(CHROMIUM).exists():
+            progress(f"the demo (synthetic scene) with the status page open in Chromium, {args.demo_seconds:g} s")
+            result["demo"] = demo_rate(args.demo_seconds)
+        else:
+            progress(f"no {CHROMIUM}: the demo-with-page rate is not measured")
     text = report(result)
     print(text)
     write(result, Path(args.out))
@@ -313,6 +321,8 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--latency-seconds", type=float, default=5.0, help="seconds per client count")
     b.add_argument("--no-live", action="store_true", help="skip the live-path CPU run (serve, track)")
     b.add_argument("--live-seconds", type=float, default=10.0, help="seconds of CPU measurement per client count")
+    b.add_argument("--no-demo", action="store_true", help="skip the demo-with-the-page-open rate (Chromium)")
+    b.add_argument("--demo-seconds", type=float, default=60.0, help="seconds of the demo-with-page run")
     b.set_defaults(fn=cmd_bench)
 
     c = sub.add_parser("convert", help="convert a ROS 1/ROS 2/MCAP bag to the .npz recording format")

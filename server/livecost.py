@@ -142,5 +142,59 @@ def measure_live(frames: int = 90, seconds: float = 10.0, clients: tuple[int, ..
             "track_over_floor": round(track["ms_per_frame"] / floor_ms, 2)}
 
 
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+def demo_rate(seconds: float = 60.0, chromium: str = CHROMIUM) -> dict[str, Any]:
+    """The README's first command (the synthetic scene at 30 Hz) with the status page open in
+    Chromium (Playwright): the published rate, sampled every second for ``seconds``."""
+    import httpx
+    from playwright.sync_api import sync_playwright
+
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--log-level",
+                             "warning"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    base = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                if httpx.get(f"{base}/api/health", timeout=1).json()["state"] == "tracking":
+                    break
+            except (httpx.HTTPError, ValueError):
+                pass
+            if time.monotonic() > deadline or proc.poll() is not None:
+                raise RuntimeError("server did not start tracking")
+            time.sleep(0.2)
+        ps = psutil.Process(proc.pid)
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
+            page = browser.new_page()
+            page.goto(base + "/")
+            time.sleep(3.0)  # the page connected and drawing
+            h0 = httpx.get(f"{base}/api/health").json()
+            c0, t0 = _tree_cpu_s(ps), time.monotonic()
+            rates = []
+            while time.monotonic() - t0 < seconds:
+                time.sleep(1.0)
+                rates.append(httpx.get(f"{base}/api/health").json()["nodes"]["publish_hand"]["hz"])
+            c1, t1 = _tree_cpu_s(ps), time.monotonic()
+            h1 = httpx.get(f"{base}/api/health").json()
+            browser.close()
+        frames = h1["nodes"]["publish_hand"]["processed"] - h0["nodes"]["publish_hand"]["processed"]
+        return {"seconds": round(t1 - t0, 1), "mean_hz": round(frames / (t1 - t0), 2),
+                "min_hz_1s": round(min(rates), 2) if rates else float("nan"),
+                "server_cpu_ms_per_frame": round(1000 * (c1 - c0) / max(frames, 1), 2),
+                "server_cpu_pct": round(100 * (c1 - c0) / (t1 - t0), 1)}
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
 if __name__ == "__main__":
     print(json.dumps(measure_live(), indent=1))

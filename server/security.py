@@ -14,7 +14,7 @@ from starlette.responses import Response
 
 log = logging.getLogger("handtrack.security")
 
-READ_PATHS = ("/api/config", "/api/health", "/api/graph", "/api/config/schema")
+READ_PATHS = ("/api/config", "/api/health", "/api/graph", "/api/config/schema", "/metrics")
 
 
 def _token_ok(given: str | None, token: str) -> bool:

@@ -3,11 +3,14 @@ roslibjs pages, a ROS node behind a rosbridge client) consumes our output withou
 
 Operations: ``subscribe`` (with ``throttle_rate`` in ms and ``queue_length``), ``unsubscribe``,
 ``advertise``, ``unadvertise``, ``publish`` (relayed to this server's other rosbridge subscribers
-of an advertised topic) and ``op: "status"`` errors. Topics: ``/hand_followed``, ``/object`` and
-the 15 joints as ``geometry_msgs/PointStamped``, and ``/tf`` as ``tf2_msgs/TFMessage`` with the
-frames ``hand_followed``, ``object`` and the joints (tf2 names, no leading slash) relative to the
-camera frame. ``rosbridge.ros_version`` picks ROS 1 stamps (``secs``/``nsecs``, ``header.seq``)
-or ROS 2 (``sec``/``nanosec``).
+of an advertised topic), ``call_service`` for the rosapi services that clients use to discover a
+server (``/rosapi/topics``, ``topic_type``, ``topics_for_type``, ``topics_and_raw_types`` with full
+message definitions, ``services``, ``nodes``, ``get_time``; any other service gets a
+``service_response`` with ``result: false`` and the reason) and ``op: "status"`` errors.
+Topics: ``/hand_followed``, ``/object`` and the 15 joints as ``geometry_msgs/PointStamped``, and
+``/tf`` as ``tf2_msgs/TFMessage`` with the frames ``hand_followed``, ``object`` and the joints
+(tf2 names, no leading slash) relative to the camera frame. ``rosbridge.ros_version`` picks ROS 1
+stamps (``secs``/``nsecs``, ``header.seq``) or ROS 2 (``sec``/``nanosec``).
 """
 
 from __future__ import annotations
@@ -71,6 +74,48 @@ def tf_message(frame: dict[str, dict[str, Any]], ros: int) -> dict[str, Any] | N
                           "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
         })
     return {"transforms": transforms} if transforms else None
+
+
+# Full message definitions, as rosapi's topics_and_raw_types gives them (ROS 1 gendeps --cat
+# layout: the type's own definition, then each dependency after a line of '=' and "MSG: <type>").
+_SEP = "\n" + "=" * 80 + "\n"
+_DEFS_1 = {
+    "std_msgs/Header": "uint32 seq\ntime stamp\nstring frame_id",
+    "geometry_msgs/Point": "float64 x\nfloat64 y\nfloat64 z",
+    "geometry_msgs/Vector3": "float64 x\nfloat64 y\nfloat64 z",
+    "geometry_msgs/Quaternion": "float64 x\nfloat64 y\nfloat64 z\nfloat64 w",
+    "geometry_msgs/Transform": "Vector3 translation\nQuaternion rotation",
+    "geometry_msgs/TransformStamped": "Header header\nstring child_frame_id\nTransform transform",
+    "geometry_msgs/PointStamped": "Header header\nPoint point",
+    "tf2_msgs/TFMessage": "geometry_msgs/TransformStamped[] transforms",
+}
+_DEPS = {
+    "geometry_msgs/PointStamped": ("std_msgs/Header", "geometry_msgs/Point"),
+    "tf2_msgs/TFMessage": ("geometry_msgs/TransformStamped", "std_msgs/Header", "geometry_msgs/Transform",
+                           "geometry_msgs/Vector3", "geometry_msgs/Quaternion"),
+}
+
+
+def type_name(kind: str, ros: int) -> str:
+    """``geometry_msgs/PointStamped`` (ROS 1) or ``geometry_msgs/msg/PointStamped`` (ROS 2)."""
+    pkg, _, name = kind.rpartition("/")
+    return f"{pkg}/msg/{name}" if ros == 2 else kind
+
+
+def full_text(kind: str, ros: int) -> str:
+    defs = dict(_DEFS_1)
+    if ros == 2:  # ROS 2's Header has no seq and its stamp is builtin_interfaces/Time
+        defs["std_msgs/Header"] = "builtin_interfaces/Time stamp\nstring frame_id"
+        defs["builtin_interfaces/Time"] = "int32 sec\nuint32 nanosec"
+    deps = list(_DEPS.get(kind, ()))
+    if ros == 2 and "std_msgs/Header" in deps:
+        deps.append("builtin_interfaces/Time")
+    parts = [defs[kind]] + [f"MSG: {type_name(d, ros)}\n{defs[d]}" for d in deps]
+    return _SEP.join(parts)
+
+
+ROSAPI = ("/rosapi/topics", "/rosapi/topic_type", "/rosapi/topics_for_type", "/rosapi/topics_and_raw_types",
+          "/rosapi/services", "/rosapi/nodes", "/rosapi/get_time")
 
 
 @dataclass
@@ -181,10 +226,63 @@ class Session:
                 await self.error("publish: 'msg' (an object) is required", op_id)
                 return
             self.hub.relay(topic, msg["msg"], self)
+        elif op == "call_service":
+            await self._call_service(msg, op_id)
         elif op in ("set_level", "status"):
             pass
         else:
-            await self.error(f"unsupported op {op!r} (subscribe, unsubscribe, advertise, unadvertise, publish)", op_id)
+            await self.error(f"unsupported op {op!r} (subscribe, unsubscribe, advertise, unadvertise, publish, "
+                             "call_service)", op_id)
+
+    def _topics(self) -> dict[str, str]:
+        """Every topic a client can subscribe to here, with its type (ours, then advertised ones)."""
+        return {**TYPES, **{t: k for t, k in self.hub.types.items() if t not in TYPES}}
+
+    async def _call_service(self, msg: dict[str, Any], op_id: Any) -> None:
+        service = msg.get("service")
+        args = msg.get("args") or {}
+        ros = self.ws.app.state.graph.config.rosbridge.ros_version
+
+        async def reply(values: Any, result: bool = True) -> None:
+            out: dict[str, Any] = {"op": "service_response", "service": service, "values": values, "result": result}
+            if op_id is not None:
+                out["id"] = op_id
+            await self.send(out)
+
+        if not isinstance(service, str):
+            await self.error("call_service: 'service' (a string) is required", op_id)
+            return
+        if not isinstance(args, (dict, list)):
+            await reply("args must be an object", False)
+            return
+        topics = self._topics()
+
+        def known(kind: str) -> str:  # our types in this ROS version's spelling
+            return type_name(kind, ros) if kind in _DEFS_1 else kind
+
+        def arg(name: str) -> Any:
+            return args.get(name) if isinstance(args, dict) else (args[0] if args else None)
+
+        if service == "/rosapi/topics":
+            await reply({"topics": list(topics), "types": [known(k) for k in topics.values()]})
+        elif service == "/rosapi/topic_type":
+            topic = arg("topic")
+            await reply({"type": known(topics[topic]) if topic in topics else ""})
+        elif service == "/rosapi/topics_for_type":
+            kind = arg("type")
+            await reply({"topics": [t for t, k in topics.items()
+                                    if kind in (k, known(k)) or kind in ALIASES.get(k, ())]})
+        elif service == "/rosapi/topics_and_raw_types":
+            await reply({"topics": list(topics), "types": [known(k) for k in topics.values()],
+                         "typedefs_full_text": [full_text(k, ros) if k in _DEFS_1 else "" for k in topics.values()]})
+        elif service == "/rosapi/services":
+            await reply({"services": list(ROSAPI)})
+        elif service == "/rosapi/nodes":
+            await reply({"nodes": ["/handtrack"]})
+        elif service == "/rosapi/get_time":
+            await reply({"time": stamp(time.time(), ros)})
+        else:
+            await reply(f"service {service} is not served here; services: {', '.join(ROSAPI)}", False)
 
     async def _subscribe(self, msg: dict[str, Any], op_id: Any, topic: str) -> None:
         kind = msg.get("type")

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from playwright.sync_api import Browser, Page, expect, sync_playwright
+from playwright.sync_api import Browser, Page, Route, expect, sync_playwright
 
 from tests.conftest import ARTIFACTS, ServerProcess
 
@@ -161,3 +161,61 @@ def test_page_reconnects_after_a_server_restart(tmp_path: Path, browser: Browser
     finally:
         page.close()
         srv.stop()
+
+
+def test_api_pages_render_with_the_network_blocked(server: ServerProcess, browser: Browser) -> None:
+    """/docs and /redoc on a robot's offline network: every request off this server is refused."""
+    ctx = browser.new_context()
+    blocked: list[str] = []
+
+    def only_local(route: Route) -> None:
+        if route.request.url.startswith(server.base):
+            route.continue_()
+        else:
+            blocked.append(route.request.url)
+            route.abort()
+
+    ctx.route("**/*", only_local)
+    page = ctx.new_page()
+    try:
+        page.goto(server.base + "/docs")
+        expect(page.locator(".swagger-ui .info .title")).to_contain_text("handtrack", timeout=15000)
+        expect(page.locator(".opblock-summary-path").first).to_be_visible()  # the operations, from openapi.json
+        page.goto(server.base + "/redoc")
+        expect(page.locator("h1")).to_contain_text("handtrack", timeout=15000)
+        page.screenshot(path=str(ARTIFACTS / "docs_offline.png"))
+    finally:
+        ctx.close()
+    assert not [u for u in blocked if u.endswith((".js", ".css"))], blocked  # nothing the pages need
+
+
+ROSLIB = Path(__file__).resolve().parents[2] / ".cache" / "roslib" / "roslib-1.4.1.min.js"
+
+
+def test_roslibjs_discovers_topics_and_subscribes(server: ServerProcess, page: Page) -> None:
+    """roslibjs 1.4 (npm roslib, fetched by scripts/setup.sh --test) in Chromium: getTopics (the
+    /rosapi/topics service), getTopicType, and a /hand_followed subscription."""
+    assert ROSLIB.is_file(), "run scripts/setup.sh --test (fetches roslibjs)"
+    page.goto(server.base + "/")
+    page.add_script_tag(path=str(ROSLIB))
+    got = page.evaluate("""(url) => new Promise((resolve, reject) => {
+        const ros = new ROSLIB.Ros({url});
+        const timer = setTimeout(() => reject('timeout'), 10000);
+        ros.on('error', (e) => reject('connection error'));
+        ros.on('connection', () => {
+          ros.getTopics((res) => {
+            ros.getTopicType('/tf', (tfType) => {
+              const hand = new ROSLIB.Topic({ros, name: '/hand_followed',
+                                             messageType: 'geometry_msgs/PointStamped'});
+              hand.subscribe((m) => {
+                hand.unsubscribe(); clearTimeout(timer); ros.close();
+                resolve({topics: res.topics, types: res.types, tfType, point: m.point, frame: m.header.frame_id});
+              });
+            }, (e) => reject('topic_type: ' + e));
+          }, (e) => reject('topics: ' + e));
+        });
+    })""", server.ws_base + "/rosbridge")
+    assert {"/hand_followed", "/object", "/tf"} <= set(got["topics"])
+    assert got["types"][got["topics"].index("/hand_followed")] == "geometry_msgs/PointStamped"
+    assert got["tfType"] == "tf2_msgs/TFMessage"
+    assert set(got["point"]) == {"x", "y", "z"} and got["frame"] == "camera"

@@ -187,6 +187,40 @@ def test_rosbridge_with_a_real_client_library(fast_timeout_server: ServerProcess
     assert len(heads) >= 8 and (len(heads) - 1) / span < 6
 
 
+def test_rosapi_discovery_with_roslibpy(fast_timeout_server: ServerProcess) -> None:
+    import roslibpy
+
+    ros = roslibpy.Ros(host=f"ws://127.0.0.1:{fast_timeout_server.port}/rosbridge", port=None)
+    ros.run(timeout=10)
+    try:
+        topics = ros.get_topics()
+        assert {"/hand_followed", "/object", "/tf", "/head", "/left_hand"} <= set(topics)
+        assert ros.get_topic_type("/hand_followed") == "geometry_msgs/PointStamped"
+        assert ros.get_topic_type("/tf") == "tf2_msgs/TFMessage"
+        assert set(ros.get_topics_for_type("tf2_msgs/TFMessage")) == {"/tf"}
+        assert "/rosapi/topics" in ros.get_services()
+        now = ros.get_time()
+        assert abs(now["secs"] + now["nsecs"] / 1e9 - time.time()) < 5
+        raw = roslibpy.Service(ros, "/rosapi/topics_and_raw_types", "rosapi/TopicsAndRawTypes")
+        res = raw.call(roslibpy.ServiceRequest(), timeout=5)
+        defs = dict(zip(res["topics"], res["typedefs_full_text"], strict=True))
+        assert defs["/hand_followed"].startswith("Header header\nPoint point")
+        assert "MSG: std_msgs/Header" in defs["/hand_followed"] and "float64 z" in defs["/hand_followed"]
+        assert "MSG: geometry_msgs/TransformStamped" in defs["/tf"]
+        with pytest.raises(Exception, match="not served here"):
+            roslibpy.Service(ros, "/no/such_service", "std_srvs/Empty").call(roslibpy.ServiceRequest(), timeout=5)
+    finally:
+        ros.close()
+
+
+def test_unknown_service_gets_a_service_response_not_silence(fast_timeout_server: ServerProcess) -> None:
+    with connect(fast_timeout_server.ws_base + "/rosbridge", open_timeout=5) as ws:
+        ws.send(json.dumps({"op": "call_service", "id": "c1", "service": "/rosapi/params", "args": {}}))
+        reply = json.loads(ws.recv(timeout=5))
+        assert reply["op"] == "service_response" and reply["id"] == "c1" and reply["result"] is False
+        assert "not served here" in reply["values"]
+
+
 def test_rosbridge_errors_are_status_messages(fast_timeout_server: ServerProcess) -> None:
     with connect(fast_timeout_server.ws_base + "/rosbridge", open_timeout=5) as ws:
         for bad, expect in [("{nope", "not JSON"), ('{"op": "fly"}', "unsupported op"),
