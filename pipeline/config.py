@@ -87,7 +87,7 @@ class SourceConfig(_Model):
     realtime: bool = Field(True, description="replay/rosbag at the recorded pace (false: as fast as possible)")
     speed: float = Field(1.0, gt=0.0, le=100.0, description="replay/rosbag: N x the recorded pace")
     device: Literal["openni2", "realsense"] = Field("openni2", description="camera: OpenCV's OpenNI2 backend, "
-                                                    "or Intel RealSense (pip install handtrack[realsense])")
+                                                    "or Intel RealSense (pip install handtrack-rgbd[realsense])")
     topics: TopicsConfig = TopicsConfig()
     frames: FramesConfig = FramesConfig()
 

@@ -28,7 +28,7 @@ class RosbridgeTf:
         try:
             import roslibpy
         except ImportError:
-            raise RuntimeError("an external skeleton over rosbridge needs roslibpy: pip install 'handtrack[ros]'"
+            raise RuntimeError("an external skeleton over rosbridge needs roslibpy: pip install 'handtrack-rgbd[ros]'"
                                ) from None
         self.url, self.topic = url, topic
         self.buffer = TfBuffer(tolerance_s=0.25)

@@ -6,6 +6,10 @@ PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
+# Before 0.1.0 the distribution was called "handtrack" (taken on PyPI by another project): drop it.
+if .venv/bin/pip show handtrack >/dev/null 2>&1; then
+  .venv/bin/pip uninstall --quiet --yes handtrack
+fi
 if [ "${1:-}" = "--test" ]; then
   .venv/bin/pip install --quiet --disable-pip-version-check -e '.[test]'
   # roslibjs for the browser test of /rosbridge (from the npm registry, integrity-checked).

@@ -212,11 +212,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def cmd_convert(args: argparse.Namespace) -> int:
     from pipeline.recording import save_recording
-    from pipeline.sources.rosbag import load_bag
+    from pipeline.sources.rosbag import list_bag, load_bag
 
     cfg = _load(args.config)
+    if args.list:
+        print(list_bag(args.bag, cfg))
+        return 0
+    if not args.out:
+        raise RuntimeError("convert: --out FILE.npz is required (or --list)")
     t0 = time.perf_counter()
-    rec = load_bag(args.bag, cfg)
+    notes: list[str] = []
+    rec = load_bag(args.bag, cfg, notes=notes)
+    for n in notes:
+        print(f"handtrack: {n}", file=sys.stderr)
     save_recording(rec, args.out)
     skel = "with" if rec.skeleton is not None else "without"
     print(f"handtrack: {len(rec)} frames {rec.rgb.shape[2]}x{rec.rgb.shape[1]} {skel} skeleton -> {args.out} "
@@ -327,7 +335,9 @@ def parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("convert", help="convert a ROS 1/ROS 2/MCAP bag to the .npz recording format")
     c.add_argument("bag", help=".bag file, or a ROS 2 bag directory (.db3 or .mcap)")
-    c.add_argument("--out", required=True, help="output .npz")
+    c.add_argument("--out", help="output .npz")
+    c.add_argument("--list", action="store_true", help="print the bag's topics (type, count, encoding) and "
+                   "which would be used, then exit")
     c.add_argument("--config", help="config file (source.topics, source.frames, robot)")
     c.set_defaults(fn=cmd_convert)
 

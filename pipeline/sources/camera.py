@@ -1,5 +1,5 @@
 """Live RGB-D cameras: OpenCV's OpenNI2 backend (Kinect, Xtion) or Intel RealSense (pyrealsense2,
-an optional extra: ``pip install handtrack[realsense]``).
+an optional extra: ``pip install handtrack-rgbd[realsense]``).
 
 When the device or the library is absent, ``open`` raises ``CameraUnavailable`` with a reason: the
 engine reports the node (and the graph) in state ``error`` with it and retries with back-off, so
@@ -61,7 +61,7 @@ class CameraSource:
         try:
             import pyrealsense2 as rs
         except ImportError:
-            raise CameraUnavailable("pyrealsense2 is not installed: pip install 'handtrack[realsense]'") from None
+            raise CameraUnavailable("pyrealsense2 is not installed: pip install 'handtrack-rgbd[realsense]'") from None
         ctx = rs.context()
         if len(ctx.query_devices()) == 0:
             raise CameraUnavailable("no RealSense camera found (is it plugged in?)")

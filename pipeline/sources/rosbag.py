@@ -11,6 +11,7 @@ whose torso is nearest the robot. Errors name what is wrong: the file, the topic
 
 from __future__ import annotations
 
+import logging
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -21,6 +22,8 @@ import numpy as np
 from pipeline.config import JOINT_NAMES, Config
 from pipeline.recording import Recording, RecordingError
 from pipeline.sources.tf import TfBuffer, matrix_to_quat, skeleton_at
+
+log = logging.getLogger("handtrack.rosbag")
 
 PAIR_TOLERANCE_S = 0.02
 OPTICAL_FROM_LINK = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])  # REP 103
@@ -34,7 +37,7 @@ def _typestores() -> tuple[Any, Any]:
     try:
         from rosbags.typesys import Stores, get_types_from_msg, get_typestore
     except ImportError:
-        raise BagError("reading ROS bags needs the rosbags library: pip install 'handtrack[rosbag]'") from None
+        raise BagError("reading ROS bags needs the rosbags library: pip install 'handtrack-rgbd[rosbag]'") from None
 
     tf_def = get_types_from_msg("geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage")
     ros1 = get_typestore(Stores.ROS1_NOETIC)
@@ -126,13 +129,111 @@ def _open(path: Path) -> Any:
     return reader
 
 
-def load_bag(path: str | Path, cfg: Config, progress: Callable[[int, int], None] | None = None) -> Recording:
-    """Read a bag into a ``Recording`` (frames at the colour stamps that have a depth partner)."""
-    p = Path(path)
+IMAGE, INFO, CLOUD = "sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo", "sensor_msgs/msg/PointCloud2"
+COLOUR_ENCODINGS = ("rgb8", "bgr8")
+DEPTH_ENCODINGS = ("16uc1", "mono16", "32fc1")
+
+
+def _msgtype(conn: Any) -> str:
+    # rosbags names ROS 1 types without "msg/" in some stores: compare one spelling
+    pkg, _, name = str(conn.msgtype).rpartition("/")
+    return conn.msgtype if "/msg/" in conn.msgtype else f"{pkg}/msg/{name}"
+
+
+def inventory(reader: Any) -> list[dict[str, Any]]:
+    """Every topic of an open bag: type, message count and, for images, the first message's encoding."""
+    out = []
+    for conn in sorted(reader.connections, key=lambda c: c.topic):
+        row: dict[str, Any] = {"topic": conn.topic, "type": _msgtype(conn), "messages": int(conn.msgcount),
+                               "encoding": None}
+        if row["type"] == IMAGE and conn.msgcount:
+            for c, _, raw in reader.messages(connections=[conn]):
+                row["encoding"] = str(reader.deserialize(raw, c.msgtype).encoding)
+                break
+        out.append(row)
+    return out
+
+
+def resolve_topics(rows: list[dict[str, Any]], cfg: Config) -> tuple[dict[str, str | None], list[str]]:
+    """The topic used for each role (color, depth, camera_info, points): the configured one when the
+    bag has it; else the only candidate of the right message type (and, for images, encoding);
+    several candidates: an error naming them. Returns the choice and what was substituted, and why."""
     tc = cfg.source.topics
+    by_topic = {r["topic"]: r for r in rows}
+    notes: list[str] = []
+
+    def pick(role: str, want: str, cands: list[str], what: str) -> str | None:
+        if want in by_topic:
+            return want
+        if len(cands) == 1:
+            notes.append(f"source.topics.{role} {want} is not in the bag: using {cands[0]}, its only {what}")
+            return cands[0]
+        if len(cands) > 1:
+            raise BagError(f"source.topics.{role} {want} is not in the bag and it has several {what} topics: "
+                           f"{', '.join(cands)}; set source.topics.{role}")
+        return None
+
+    enc = {r["topic"]: (r["encoding"] or "").lower() for r in rows if r["type"] == IMAGE}
+    colour = pick("color", tc.color, [t for t, e in enc.items() if e in COLOUR_ENCODINGS],
+                  "colour image (sensor_msgs/Image, rgb8/bgr8)")
+    depth = pick("depth", tc.depth, [t for t, e in enc.items() if e in DEPTH_ENCODINGS],
+                 "depth image (sensor_msgs/Image, 16UC1/32FC1)")
+    points = pick("points", tc.points, [r["topic"] for r in rows if r["type"] == CLOUD], "sensor_msgs/PointCloud2")
+    infos = [r["topic"] for r in rows if r["type"] == INFO]
+    if tc.camera_info not in by_topic and len(infos) > 1 and colour is not None:
+        # ROS convention: an image's CameraInfo is published beside it, in the same namespace.
+        beside = [t for t in infos if t.rsplit("/", 1)[0] == colour.rsplit("/", 1)[0]]
+        if len(beside) == 1:
+            notes.append(f"source.topics.camera_info {tc.camera_info} is not in the bag: using {beside[0]}, "
+                         f"the CameraInfo beside {colour}")
+            infos = beside
+    info = pick("camera_info", tc.camera_info, infos, "sensor_msgs/CameraInfo")
+    return {"color": colour, "depth": depth, "camera_info": info, "points": points}, notes
+
+
+def list_bag(path: str | Path, cfg: Config) -> str:
+    """``handtrack convert BAG --list``: the bag's topics, and which ones would be used for what."""
+    p = Path(path)
+    reader = _open(p)
+    try:
+        rows = inventory(reader)
+    finally:
+        reader.close()
+    try:
+        chosen, notes = resolve_topics(rows, cfg)
+        problem = None
+    except BagError as exc:
+        chosen, notes, problem = {}, [], str(exc)
+    role_of = {t: role for role, t in chosen.items() if t is not None}
+    use_points = chosen.get("points") is not None and (chosen.get("color") is None or chosen.get("depth") is None)
+    lines = ["| topic | type | messages | encoding | used as |", "|---|---|---|---|---|"]
+    for r in rows:
+        role = role_of.get(r["topic"], "")
+        if role in ("color", "depth") and use_points or role == "points" and not use_points:
+            role = f"({role}, not needed)"
+        if r["topic"] in (cfg.source.topics.tf, cfg.source.topics.tf_static) and r["type"].startswith("tf2_msgs"):
+            role = "tf (skeleton)"
+        lines.append(f"| {r['topic']} | {r['type']} | {r['messages']} | {r['encoding'] or ''} | {role} |")
+    lines += [f"note: {n}" for n in notes]
+    if problem:
+        lines.append(f"error: {problem}")
+    return "\n".join(lines)
+
+
+def load_bag(path: str | Path, cfg: Config, progress: Callable[[int, int], None] | None = None,
+             notes: list[str] | None = None) -> Recording:
+    """Read a bag into a ``Recording`` (frames at the colour stamps that have a depth partner).
+    Topics missing from the bag are replaced by the only one of their kind (``notes`` says which)."""
+    p = Path(path)
     reader = _open(p)
     try:
         topics = {c.topic for c in reader.connections}
+        chosen, subs = resolve_topics(inventory(reader), cfg)
+        for n in subs:
+            log.warning("%s: %s", p.name, n)
+        if notes is not None:
+            notes.extend(subs)
+        tc = cfg.source.topics.model_copy(update={k: v for k, v in chosen.items() if v is not None})
         use_points = tc.points in topics and (tc.color not in topics or tc.depth not in topics)
         needed = [tc.points] if use_points else [tc.color, tc.depth]
         missing = [t for t in needed if t not in topics]
@@ -204,10 +305,11 @@ def load_bag(path: str | Path, cfg: Config, progress: Callable[[int, int], None]
 
 
 def write_bag(rec: Recording, path: str | Path, cfg: Config, ros: int = 1, points: bool = False,
-              depth_encoding: str = "16UC1", storage: str = "sqlite3") -> None:
+              depth_encoding: str = "16UC1", storage: str = "sqlite3", also_colour: str | None = None) -> None:
     """Write a recording as a bag a Kinect driver and openni_tracker would have produced (tests,
     interoperability): images or an organised cloud, camera info, the camera's tf and the joints
-    as ``{joint}_1`` frames under ``openni_depth_frame``."""
+    as ``{joint}_1`` frames under ``openni_depth_frame``. ``also_colour``: the colour images on a
+    second topic too (e.g. raw and rectified)."""
     from rosbags.rosbag1 import Writer as Writer1
     from rosbags.rosbag2 import StoragePlugin
     from rosbags.rosbag2 import Writer as Writer2
@@ -264,6 +366,7 @@ def write_bag(rec: Recording, path: str | Path, cfg: Config, ros: int = 1, point
         else:
             c_col = conn(tc.color, "sensor_msgs/msg/Image")
             c_dep = conn(tc.depth, "sensor_msgs/msg/Image")
+        c_col2 = conn(also_colour, "sensor_msgs/msg/Image") if also_colour and not points else None
         n, h, w = rec.rgb.shape[:3]
         link_from_optical = OPTICAL_FROM_LINK.T
         for i in range(n):
@@ -303,6 +406,8 @@ def write_bag(rec: Recording, path: str | Path, cfg: Config, ros: int = 1, point
                 img = T["sensor_msgs/msg/Image"](header=header(t, fr.camera), height=h, width=w, encoding="rgb8",
                                                  is_bigendian=0, step=3 * w, data=rec.rgb[i].ravel())
                 writer.write(c_col, ns, ser(img, "sensor_msgs/msg/Image"))
+                if c_col2 is not None:
+                    writer.write(c_col2, ns, ser(img, "sensor_msgs/msg/Image"))
                 if depth_encoding == "32FC1":
                     dm = np.where(rec.depth[i] > 0, rec.depth[i] / 1000.0, np.nan).astype("<f4")
                     data, step = dm.view(np.uint8).ravel(), 4 * w

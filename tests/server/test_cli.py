@@ -51,3 +51,22 @@ def test_serve_refuses_a_bad_config_naming_the_field(tmp_path: Path) -> None:
 def test_help_lists_the_commands() -> None:
     r = run("--help")
     assert r.returncode == 0 and all(c in r.stdout for c in ("serve", "track", "synth"))
+
+
+def test_convert_lists_a_bags_topics_and_converts_with_a_substitute(tmp_path: Path) -> None:
+    from pipeline.config import Config, apply_patch
+    from pipeline.sources.rosbag import write_bag
+    from pipeline.sources.synthetic import synth_recording
+
+    bag = tmp_path / "openni.bag"
+    rect = apply_patch(Config(), {"source": {"topics": {"color": "/camera/rgb/image_rect_color"}}})
+    write_bag(synth_recording("handover", 3, 0), bag, rect, ros=1)
+    r = run("convert", str(bag), "--list")
+    assert r.returncode == 0, r.stderr
+    assert "| /camera/rgb/image_rect_color | sensor_msgs/msg/Image | 3 | rgb8 | color |" in r.stdout
+    out = tmp_path / "openni.npz"
+    r = run("convert", str(bag), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "using /camera/rgb/image_rect_color" in r.stderr and np.load(out)["rgb"].shape[0] == 3
+    r = run("convert", str(bag))
+    assert r.returncode == 2 and "--out" in r.stderr

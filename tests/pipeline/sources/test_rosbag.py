@@ -77,6 +77,26 @@ def test_tf_composes_chains_and_interpolates_in_time() -> None:
     assert tf.point("a", "nowhere", 1.0) is None
 
 
+def test_missing_topics_are_found_by_type_and_encoding(tmp_path: Path, rec: Recording) -> None:
+    """openni_launch's rectified colour topic, under a config that names the raw one."""
+    short = Recording(rec.rgb[:3], rec.depth[:3], rec.stamp[:3], rec.K, rec.skeleton[:3])
+    rect = apply_patch(Config(), {"source": {"topics": {"color": "/camera/rgb/image_rect_color"}}})
+    path = tmp_path / "rect.bag"
+    write_bag(short, path, rect, ros=1)
+    notes: list[str] = []
+    got = load_bag(path, Config(), notes=notes)
+    assert np.array_equal(got.rgb, short.rgb) and got.skeleton is not None
+    assert notes == ["source.topics.color /camera/rgb/image_color is not in the bag: using "
+                     "/camera/rgb/image_rect_color, its only colour image (sensor_msgs/Image, rgb8/bgr8)"]
+    from pipeline.sources.rosbag import list_bag
+
+    table = list_bag(path, Config())
+    assert "| /camera/rgb/image_rect_color | sensor_msgs/msg/Image | 3 | rgb8 | color |" in table
+    assert "| /camera/depth_registered/image_raw | sensor_msgs/msg/Image | 3 | 16UC1 | depth |" in table
+    assert "| /tf | tf2_msgs/msg/TFMessage | 3 |  | tf (skeleton) |" in table
+    assert "note: source.topics.color" in table
+
+
 def test_error_paths_name_what_is_wrong(tmp_path: Path, rec: Recording) -> None:
     with pytest.raises(BagError, match="no such bag"):
         load_bag(tmp_path / "missing.bag", Config())
@@ -87,9 +107,15 @@ def test_error_paths_name_what_is_wrong(tmp_path: Path, rec: Recording) -> None:
     good = tmp_path / "good.bag"
     short = Recording(rec.rgb[:2], rec.depth[:2], rec.stamp[:2], rec.K, None)
     write_bag(short, good, Config(), ros=1)
-    other = apply_patch(Config(), {"source": {"topics": {"color": "/kinect/rgb", "points": "/none"}}})
-    with pytest.raises(BagError, match="/kinect/rgb not in the bag"):
-        load_bag(good, other)
+    other = apply_patch(Config(), {"source": {"topics": {"depth": "/kinect/depth", "points": "/none"}}})
+    two = tmp_path / "two_colour.bag"
+    write_bag(short, two, Config(), ros=1, also_colour="/camera/rgb/image_rect_color")
+    with pytest.raises(BagError, match="several colour image .*image_color, /camera/rgb/image_rect_color"):
+        load_bag(two, apply_patch(Config(), {"source": {"topics": {"color": "/kinect/rgb"}}}))
+    notes: list[str] = []
+    assert len(load_bag(good, other, notes=notes)) == 2  # one depth image topic: that one, and said so
+    assert notes == ["source.topics.depth /kinect/depth is not in the bag: using /camera/depth_registered/image_raw, "
+                     "its only depth image (sensor_msgs/Image, 16UC1/32FC1)"]
     assert load_bag(good, Config()).skeleton is None  # no tracker frames: no skeleton, not an error
     mono = tmp_path / "mono"
     write_bag(short, mono, Config(), ros=2)

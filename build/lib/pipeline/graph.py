@@ -1,0 +1,110 @@
+"""The one place where nodes are wired.
+
+    capture ──frames──┬──> skeleton ──joints──┬──────────────> publish_joints
+                      ├──> face_detector ─faces─┐ (head)  (every n-th frame, own node)
+                      │                       ├─(head)─┐
+                      └──> skin <─────────────┘        │
+                            │ skin ────────────> publish_object
+                            └──> selector <─(joints)───┘
+                                   │ poses
+                                   └──> publish_hand ──published──> (lockstep: next frame)
+    health: ticks, reads every node's statistics, drives the health state machine.
+
+The skeleton and skin branches both wait on ``frames`` and run concurrently (skin off the event
+loop); the selector fires on each skin result with the latest joints ("latest from each branch").
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pipeline.bus import Bus
+from pipeline.config import Config
+from pipeline.engine import Graph, MapStage, Side, Source, SourceStage, TimerStage
+from pipeline.health import HealthMonitor
+from pipeline.messages import frame_problem
+from pipeline.publish import BranchPublisher, HandPublisher
+from pipeline.select import SelectorNode
+from pipeline.skeleton import SkeletonNode
+from pipeline.skin.facedetect import FaceDetectorNode, last_due
+from pipeline.skin.node import SkinNode
+from pipeline.sources.replay import ReplaySource
+from pipeline.sources.synthetic import SyntheticSource
+
+
+def make_source(cfg: Config) -> Source:
+    """The live source named by ``source.kind``."""
+    sc = cfg.source
+    if sc.kind == "synthetic":
+        return SyntheticSource(sc.scenario, sc.resolution, sc.seed, sc.fps, cfg.robot.position_m, process=True)
+    if sc.kind == "replay":
+        assert sc.path is not None
+        return ReplaySource(sc.path, realtime=sc.realtime, loop=sc.loop, speed=sc.speed)
+    if sc.kind == "rosbag":
+        from pipeline.sources.bagsource import RosbagSource
+
+        assert sc.path is not None
+        return RosbagSource(sc.path, cfg, realtime=sc.realtime, loop=sc.loop, speed=sc.speed)
+    if sc.kind == "camera":
+        from pipeline.sources.camera import CameraSource
+
+        return CameraSource(sc.device)
+    raise ValueError(f"unknown source kind {sc.kind!r}")
+
+
+def _source_key(cfg: Config) -> tuple[Any, ...]:
+    return (cfg.source, cfg.robot) if cfg.source.kind == "synthetic" else (cfg.source,)
+
+
+class TrackingGraph(Graph):
+    """The hand-tracking graph plus what the server reads: health, node stats, selection counts."""
+
+    monitor: HealthMonitor
+    selector: SelectorNode
+    skin_node: SkinNode
+    source_stage: SourceStage
+    owns_source: bool
+
+    def set_config(self, config: Config) -> None:
+        old = self.config
+        super().set_config(config)
+        if self.owns_source and _source_key(old) != _source_key(config):
+            self.source_stage.replace(make_source(config))
+
+    def health(self) -> dict[str, Any]:
+        h = self.monitor.health
+        return {
+            "state": h.state.value,
+            "reason": h.reason,
+            "nodes": self.node_stats(),
+            "selected": dict(self.selector.selected),
+            "clients": self.bus.stats(),
+            "skin_thresholds": self.skin_node.tuner.snapshot() if self.config.skin.adaptive.enabled else None,
+            "skin_calibration": self.skin_node.calibrator.snapshot(),
+        }
+
+
+def build_graph(config: Config, *, source: Source | None = None, bus: Bus | None = None,
+                lockstep: bool = False) -> TrackingGraph:
+    """Wire the graph. ``source`` overrides ``config.source`` (tests, offline tracking)."""
+    bus = bus if bus is not None else Bus()
+    g = TrackingGraph(config, bus, lockstep=lockstep)
+    g.owns_source = source is None
+    frames, joints, skin, faces = g.slot("frames"), g.slot("joints"), g.slot("skin"), g.slot("faces")
+    poses, published = g.slot("poses"), g.slot("published")
+
+    g.source_stage = SourceStage(source or make_source(config), g, frames, done=published if lockstep else None,
+                                 check=frame_problem)
+    g.add(g.source_stage)
+    g.add(MapStage(SkeletonNode(), g, frames, joints, threaded=False))
+    g.add(MapStage(FaceDetectorNode(), g, frames, faces, sides=[joints]))
+    g.skin_node = SkinNode()
+    g.add(MapStage(g.skin_node, g, frames, skin, sides=[joints, Side(faces, last_due)]))
+    g.selector = SelectorNode()
+    g.add(MapStage(g.selector, g, skin, poses, sides=[joints], threaded=False))
+    g.add(MapStage(HandPublisher(bus), g, poses, published, threaded=False))
+    g.add(MapStage(BranchPublisher("publish_object", bus), g, skin, None, threaded=False))
+    g.add(MapStage(BranchPublisher("publish_joints", bus), g, joints, None, threaded=False))
+    g.monitor = HealthMonitor(g, g.source_stage.name, "poses")
+    g.add(TimerStage(g.monitor, g, 0.1, reads=[poses]))
+    return g

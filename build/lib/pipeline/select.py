@@ -1,0 +1,157 @@
+"""The selector: which estimate becomes ``/hand_followed``.
+
+``prox`` is the original's rule: when the skin estimate (``/object``) and the skeleton hand are
+more than ``switch_distance_m`` apart the skin wins (the tracker swaps arms, reports the elbow,
+freezes); otherwise the skeleton hand is used. ``fusion`` keeps a sliding window of the last n
+estimates from both branches, drops those far from the window's median and publishes the mean of
+the rest. The rules are pure functions; ``SelectorNode`` adds the error-and-wait logic over time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from pipeline.config import JOINT_NAMES, Config
+from pipeline.messages import HandPose, HandSource, Joints, SkinResult, Vec3
+
+LEFT_HAND = JOINT_NAMES.index("left_hand")
+RIGHT_HAND = JOINT_NAMES.index("right_hand")
+SKELETON_SIGMA_M = 0.03  # what a body tracker's hand joint is typically worth (for its covariance)
+
+
+def distance(a: Vec3, b: Vec3) -> float:
+    return math.dist(a, b)
+
+
+def skeleton_hand(joints: Joints | None, which: str, robot_m: Vec3,
+                  exclude: frozenset[int] = frozenset(), near: Vec3 | None = None) -> Vec3 | None:
+    """The skeleton hand to compare: fixed side, or (``nearest``) the hand of the same arm as the skin
+    hand ``near`` (the skeleton hand nearest it), else the one nearest the robot. Joints in
+    ``exclude`` (frozen ones) count as missing."""
+    if joints is None:
+        return None
+    left = None if LEFT_HAND in exclude else joints.get(LEFT_HAND)
+    right = None if RIGHT_HAND in exclude else joints.get(RIGHT_HAND)
+    if which == "left":
+        return left
+    if which == "right":
+        return right
+    hands = [h for h in (left, right) if h is not None]
+    ref = robot_m if near is None else near
+    return min(hands, key=lambda h: distance(h, ref)) if hands else None
+
+
+def prox(skin: Vec3 | None, skeleton: Vec3 | None, switch_distance_m: float) -> tuple[Vec3 | None, HandSource | None]:
+    """The prox rule. With one estimate missing, the other is used; with both missing, none."""
+    if skin is None:
+        return (skeleton, "skeleton") if skeleton is not None else (None, None)
+    if skeleton is None or distance(skin, skeleton) > switch_distance_m:
+        return skin, "skin"
+    return skeleton, "skeleton"
+
+
+def fuse(window: list[Vec3], outlier_m: float) -> Vec3 | None:
+    """Mean of the window's estimates within ``outlier_m`` of its (per-axis) median."""
+    if not window:
+        return None
+    pts = np.asarray(window, dtype=np.float64)
+    med = np.median(pts, axis=0)
+    keep = np.linalg.norm(pts - med, axis=1) <= outlier_m
+    if not keep.any():
+        return None
+    m = pts[keep].mean(axis=0)
+    return (float(m[0]), float(m[1]), float(m[2]))
+
+
+class FrozenJoints:
+    """Counts how many frames each hand joint has been repeated exactly: a tracker that lost the
+    arm keeps publishing the last position, which real measurement noise never does."""
+
+    def __init__(self) -> None:
+        self._last: dict[int, tuple[Vec3 | None, int]] = {}
+
+    def update(self, joints: Joints | None, frames: int) -> frozenset[int]:
+        if joints is None or frames <= 0:
+            return frozenset()
+        frozen = set()
+        for j in (LEFT_HAND, RIGHT_HAND):
+            p = joints.get(j)
+            prev, count = self._last.get(j, (None, 0))
+            count = count + 1 if p is not None and p == prev else 0
+            self._last[j] = (p, count)
+            if count >= frames - 1:
+                frozen.add(j)
+        return frozenset(frozen)
+
+
+class SelectorNode:
+    """Consumes a ``SkinResult`` and the latest ``Joints``; produces ``HandPose``.
+
+    A frame with a skin hand is selected by the configured rule. A frame without one, shortly after
+    the last skin hand (less than ``health.wait_timeout_s`` of capture time), gives the skeleton
+    hand only if it still agrees with that last skin hand, else no position. Longer without a skin
+    hand is ``waiting``: no invented position, and the skin branch's reason. The skeleton alone never
+    becomes the hand: the original published an error and waited when skin input was missing.
+    """
+
+    name = "selector"
+
+    def __init__(self) -> None:
+        self.waiting_reason: str | None = None
+        self.selected: dict[str, int] = {"skin": 0, "skeleton": 0, "fused": 0}
+        self._last_skin: tuple[Vec3, float] | None = None
+        self._frozen = FrozenJoints()
+        self._window: deque[Vec3] = deque()
+
+    def open(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def process(self, cfg: Config, skin: SkinResult, joints: Joints | None = None) -> HandPose:
+        sel = cfg.selector
+        fresh = joints is not None and abs(skin.stamp_s - joints.stamp_s) <= sel.skeleton_max_age_s
+        frozen = self._frozen.update(joints if fresh else None, sel.frozen_frames)
+        # The 10 cm rule compares the skin hand (this frame's, else the last one) with the skeleton hand
+        # of the same arm: the other hand of a healthy skeleton is no evidence against it.
+        near = skin.object_m if skin.object_m is not None else (self._last_skin[0] if self._last_skin else None)
+        skel = skeleton_hand(joints, cfg.skeleton.hand, cfg.robot.position_m, frozen, near) if fresh else None
+        if self._window.maxlen != sel.fusion.window:
+            self._window = deque(self._window, maxlen=sel.fusion.window)
+        if skin.object_m is not None:
+            self._last_skin = (skin.object_m, skin.stamp_s)
+            if sel.mode == "fusion":
+                self._window.append(skin.object_m)
+                if skel is not None:
+                    self._window.append(skel)
+                fused = fuse(list(self._window), sel.fusion.outlier_m)
+                pos: Vec3 | None = fused if fused is not None else skin.object_m
+                src: HandSource | None = "fused" if fused is not None else "skin"
+            else:
+                pos, src = prox(skin.object_m, skel, sel.switch_distance_m)
+            return self._pose(cfg, skin, pos, src, "tracking", None, skel)
+        since = math.inf if self._last_skin is None else skin.stamp_s - self._last_skin[1]
+        if since <= cfg.health.wait_timeout_s:
+            assert self._last_skin is not None
+            if skel is not None and distance(skel, self._last_skin[0]) <= sel.switch_distance_m:
+                return self._pose(cfg, skin, skel, "skeleton", "tracking", None, skel)
+            return self._pose(cfg, skin, None, None, "tracking", f"no skin hand in this frame: {skin.reason}", skel)
+        self._window.clear()
+        return self._pose(cfg, skin, None, None, "waiting", skin.reason or "no skin hand", skel)
+
+    def _pose(self, cfg: Config, skin: SkinResult, pos: Vec3 | None, src: HandSource | None, state: str,
+              reason: str | None, skel: Vec3 | None) -> HandPose:
+        if src is not None:
+            self.selected[src] += 1
+        self.waiting_reason = reason if state == "waiting" else None
+        cov: tuple[float, ...] | None = None
+        if src in ("skin", "fused"):
+            cov = skin.covariance_m2
+        elif src == "skeleton":
+            cov = tuple(float(x) for x in (np.eye(3) * SKELETON_SIGMA_M**2).ravel())
+        return HandPose(skin.seq, skin.stamp_s, pos, src, state, reason, skin.object_m, skel,  # type: ignore[arg-type]
+                        cov, skin.velocity_m_s if pos is not None else None)

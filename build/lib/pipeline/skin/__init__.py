@@ -1,0 +1,1 @@
+"""The skin branch: depth segmentation, skin-colour thresholding, face removal, clustering."""

@@ -1,0 +1,109 @@
+"""Automatic skin-threshold tuning: the ranges follow the tracked hand's colour, within hard limits.
+
+Each frame the pixels of the tracked hand (depth-band pixels in its box, at its depth, whatever
+their colour) are gated around the current ranges (so a sleeve or the background is not learnt),
+their 3rd-97th percentiles become the target, and the ranges move towards it by ``rate``. Before
+any hand is tracked, the face region of the /head joint seeds the ranges. The hard limits in
+``skin.adaptive.limits`` bound every range, so tuning can never drift onto the background.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from pipeline.config import SkinConfig
+from pipeline.skin.colour import FULL_SCALE, Ranges, channels, config_ranges, spaces_of
+
+CHANNEL_NAMES = {"ycbcr": ("y", "cr", "cb"), "hsv": ("h", "s", "v"), "normrg": ("r", "g")}
+MIN_PIXELS = 20
+
+
+def percentiles(x: np.ndarray, ps: tuple[float, ...]) -> np.ndarray:
+    """``np.percentile(x, ps, axis=0)`` (its default linear method), the same numbers to the bit,
+    without its generic machinery: a quarter of the cost for the few hundred pixels of a hand."""
+    n = x.shape[0]
+    srt = np.sort(x, axis=0)
+    out = []
+    for p in ps:
+        vi = (n - 1) * (p / 100.0)
+        if vi >= n - 1:
+            out.append(srt[-1])
+            continue
+        if vi < 0:
+            out.append(srt[0])
+            continue
+        k = int(np.floor(vi))
+        g = vi - k
+        a, b = srt[k], srt[k + 1]
+        d = b - a
+        out.append(b - d * (1 - g) if g >= 0.5 else a + d * g)  # numpy's _lerp, both branches
+    return np.stack(out)
+
+
+class ThresholdTuner:
+    """Holds the tuned ranges per colour space; ``ranges(cfg)`` gives what the branch should use."""
+
+    def __init__(self) -> None:
+        self._ranges: dict[str, Ranges] = {}
+        self._key: Any = None
+        self.updates = 0
+
+    def _reset_if_changed(self, cfg: SkinConfig) -> None:
+        key = (cfg.ycbcr, cfg.hsv, cfg.normrg, cfg.adaptive, cfg.color_space, cfg.combined)
+        if key != self._key:  # the operator changed thresholds: start again from them
+            self._key = key
+            self._ranges = {sp: config_ranges(sp, cfg) for sp in spaces_of(cfg)}
+            self.updates = 0
+
+    def ranges(self, cfg: SkinConfig) -> dict[str, Ranges] | None:
+        if not cfg.adaptive.enabled:
+            return None
+        self._reset_if_changed(cfg)
+        return self._ranges
+
+    def update(self, cfg: SkinConfig, pixels_rgb: np.ndarray, gate_scale: float = 1.0,
+               pcts: tuple[float, float] = (3.0, 97.0)) -> bool:
+        """Move the ranges towards the colour of ``pixels_rgb`` (the hand's); True if they moved."""
+        if not cfg.adaptive.enabled or pixels_rgb.shape[0] < MIN_PIXELS:
+            return False
+        self._reset_if_changed(cfg)
+        ad = cfg.adaptive
+        moved = False
+        for sp in spaces_of(cfg):
+            fs = FULL_SCALE[sp]
+            n_ch = len(CHANNEL_NAMES[sp])
+            ch = channels(pixels_rgb, sp).astype(np.float64)[:, :n_ch]
+            lo, hi = self._ranges[sp]
+            lim_lo, lim_hi = config_ranges(sp, getattr(ad.limits, sp))
+            gate = ad.gate * fs * gate_scale
+            ok = np.all((ch >= lo[:n_ch] - gate) & (ch <= hi[:n_ch] + gate), axis=1)
+            if ok.sum() < MIN_PIXELS:
+                continue
+            t_lo, t_hi = percentiles(ch[ok], pcts)
+            t_lo, t_hi = t_lo - 0.02 * fs, t_hi + 0.02 * fs
+            half = np.maximum((t_hi - t_lo) / 2, ad.min_width * fs / 2)
+            mid = (t_lo + t_hi) / 2
+            new_lo, new_hi = lo.copy(), hi.copy()
+            new_lo[:n_ch] = (1 - ad.rate) * lo[:n_ch] + ad.rate * (mid - half)
+            new_hi[:n_ch] = (1 - ad.rate) * hi[:n_ch] + ad.rate * (mid + half)
+            new_lo[:n_ch] = np.clip(new_lo[:n_ch], lim_lo[:n_ch], lim_hi[:n_ch])
+            new_hi[:n_ch] = np.clip(new_hi[:n_ch], lim_lo[:n_ch], lim_hi[:n_ch])
+            self._ranges[sp] = (new_lo, np.maximum(new_hi, new_lo))
+            moved = True
+        if moved:
+            self.updates += 1
+        return moved
+
+    def current(self) -> dict[str, Ranges]:
+        """The tuned ranges as they are now (a copy, for readers in other threads)."""
+        return dict(self._ranges)
+
+    def snapshot(self) -> dict[str, Any]:
+        """The tuned ranges, per space and channel (for /api/health)."""
+        out: dict[str, Any] = {}
+        for sp, (lo, hi) in self._ranges.items():
+            out[sp] = {name: [round(float(lo[i]), 3), round(float(hi[i]), 3)]
+                       for i, name in enumerate(CHANNEL_NAMES[sp])}
+        return out

@@ -1,0 +1,282 @@
+"""Hand hypotheses: skin regions become hand candidates, each with its shape and, if rejected, why.
+
+A skin region (a Euclidean cluster of skin points) is not yet a hand:
+
+- a region no longer than a hand (``hand.max_size_m``) is one candidate;
+- a longer one is a hand joined to something by skin-coloured pixels (a bare forearm, a sleeve or
+  shirt of skin colour): the hand is sought at its extremities. Geodesic distances on the region's
+  voxel graph from its middle give its tips (accumulative geodesic extrema). A tip where the region
+  goes on beyond what was seen (it meets a non-skin surface at the same depth: the sleeve, the
+  trousers, the hair; or the border of the image or the search region) is not an end. At a true end,
+  the ``hand.length_m`` of surface nearest the tip is a candidate, if what lies behind it is a limb
+  (narrower than ``hand.limb_width_m``), not the edge of a wider surface (a torso, a box);
+- a flat region (thickness, once the sensor's noise is taken off, below ``hand.flat_ratio`` of its
+  width) is a box face, a sheet or a wall: never a hand, whatever its size or where it is cut.
+
+Assumptions, stated where they are used: an adult hand (4-24 cm long, at most 17 cm wide), the
+Kinect-class depth noise model (standard deviation 1.2 mm + 1.9 mm x (z - 0.4 m)^2, Nguyen et al.
+2012), and points sampled on the stride grid of the depth band. All work is vectorised per region;
+a frame has a handful of regions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from pipeline.config import HandConfig
+from pipeline.skin.clusters import Clusters
+
+MAX_TIPS = 4
+BAND_CUT_M = 0.03  # this near the depth band's limits, a candidate is cut by the band
+CUT_MAX = 0.6  # a candidate cut by the image border that shows this much of a hand's length is more than one
+CONTINUES_MAX = 0.3  # a tip more than this much attached to what goes on is not the end of anything
+ATTACH_DEPTH_M = 0.035  # a non-skin neighbour this close in depth is the same surface (sleeve, hair)
+ATTACH_CELLS = 2  # ... when within this many sampling-grid cells (a rolled cuff stands off the skin)
+PIECE_MIN_M = 0.14  # a region this long that goes on at both ends is a piece of a limb, not a hand
+PIECE_END = 0.6  # ... at each end, this share of the points goes on
+OCCLUDER_M = 0.05  # a neighbour this much nearer the camera hides where the region goes on
+FLAT_MIN_WIDTH_M = 0.12  # narrower than this, a flat surface may be a palm: flatness is not judged
+
+
+def depth_sigma_m(z_m: float) -> float:
+    """Kinect-class depth noise (standard deviation) at ``z_m``."""
+    return 0.0012 + 0.0019 * max(z_m - 0.4, 0.0) ** 2
+
+
+@dataclass
+class Hypothesis:
+    """One hand candidate of a frame (mutable while the node scores it)."""
+
+    idx: np.ndarray  # indices into the frame's skin points
+    position: np.ndarray  # palm-centre estimate (3,)
+    surface_z: float  # median depth of its visible surface
+    size: np.ndarray  # extents along its principal axes, metres, largest first
+    thickness_m: float  # smallest-axis spread after the sensor noise
+    width_sd_m: float  # spread along the second axis
+    bbox: tuple[int, int, int, int]
+    cut: bool  # touches the image border or the depth band's limits: its true size is unknown
+    extremity: bool  # the tip of a larger region
+    region: int
+    reason: str | None = None  # why it is not a hand (None: it may be)
+    detail: str | None = None  # the reason in more words, for the operator
+    head: bool = False
+    track: int | None = None
+    confirmed: bool = False
+    arm_distance_m: float | None = None
+
+
+def principal(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Robust extents (5-95 % range) along the principal axes, the axes (columns) and the standard
+    deviations along them; largest first."""
+    q = points.astype(np.float64) - points.mean(axis=0)
+    if q.shape[0] < 3:
+        return np.zeros(3), np.eye(3), np.zeros(3)
+    w, vecs = np.linalg.eigh(q.T @ q / q.shape[0])
+    w, vecs = w[::-1], vecs[:, ::-1]
+    proj = q @ vecs
+    n = proj.shape[0]
+    k5, k95 = int(0.05 * (n - 1)), int(0.95 * (n - 1))
+    part = np.partition(proj, (k5, k95), axis=0)  # order statistics: cheaper than np.percentile
+    return part[k95] - part[k5], vecs, np.sqrt(np.maximum(w, 0.0))
+
+
+def thickness(sd: np.ndarray, z_m: float) -> float:
+    """Spread across the thinnest axis with the sensor's depth noise taken off."""
+    return float(np.sqrt(max(sd[2] ** 2 - depth_sigma_m(z_m) ** 2, 0.0)))
+
+
+def is_flat(size: np.ndarray, sd: np.ndarray, z_m: float, cfg: HandConfig) -> bool:
+    """A surface that is wide and, for its width, has no thickness: a box face, a sheet, a wall.
+    An open palm is flat too, but never wider than ``FLAT_MIN_WIDTH_M``: below that nothing is judged."""
+    width_sd = float(sd[1])
+    if size[1] < FLAT_MIN_WIDTH_M or width_sd <= 0:
+        return False
+    return thickness(sd, z_m) < cfg.flat_ratio * width_sd
+
+
+def attached_points(u: np.ndarray, v: np.ndarray, z: np.ndarray, band_u: np.ndarray, band_v: np.ndarray,
+                    band_z: np.ndarray, band_skin: np.ndarray, shape: tuple[int, int], stride: int) -> np.ndarray:
+    """For each skin point (u, v, z): does the surface go on next to it (within ``ATTACH_CELLS`` on
+    the sampling grid) beyond what the skin region shows? Either a non-skin surface at the same depth
+    (a sleeve, hair: the region continues in another colour) or a nearer one (an occluder: the region
+    continues behind it, as a forearm whose hand is behind the back). Only the grid around the points
+    is built."""
+    c = ATTACH_CELLS
+    if u.size == 0:
+        return np.zeros(0, dtype=bool)
+    g0u, g0v = int(u.min()) // stride - c, int(v.min()) // stride - c
+    gw, gh = int(u.max()) // stride - g0u + c + 1, int(v.max()) // stride - g0v + c + 1
+    bu, bv = band_u // stride - g0u, band_v // stride - g0v
+    sel = (bu >= 0) & (bu < gw) & (bv >= 0) & (bv < gh)
+    bu, bv, bz, bs = bu[sel], bv[sel], band_z[sel], band_skin[sel]
+    other = np.zeros((gh, gw), dtype=np.float32)  # depth of non-skin band pixels, 0 elsewhere
+    other[bv[~bs], bu[~bs]] = bz[~bs]
+    near = np.full((gh, gw), np.inf, dtype=np.float32)  # depth of any band pixel
+    near[bv, bu] = bz
+    gu, gv = u // stride - g0u, v // stride - g0v
+    out = np.zeros(u.shape, dtype=bool)
+    for dv in range(-c, c + 1):
+        for du in range(-c, c + 1):
+            if du or dv:
+                n = other[gv + dv, gu + du]
+                out |= ((n > 0) & (np.abs(n - z) < ATTACH_DEPTH_M)) | (near[gv + dv, gu + du] < z - OCCLUDER_M)
+    return out
+
+
+def _region_graph(cl: Clusters, k: int) -> tuple[np.ndarray, csr_matrix]:
+    assert cl.voxel_label is not None and cl.pairs is not None and cl.centroids is not None
+    vox = np.flatnonzero(cl.voxel_label == k)
+    local = np.full(cl.voxel_label.shape[0], -1, dtype=np.int64)
+    local[vox] = np.arange(vox.size)
+    e = cl.pairs
+    e = e[cl.voxel_label[e[:, 0]] == k] if e.size else e.reshape(0, 2)
+    a, b = local[e[:, 0]], local[e[:, 1]]
+    wts = np.linalg.norm(cl.centroids[e[:, 0]] - cl.centroids[e[:, 1]], axis=1) + 1e-6
+    g = csr_matrix((wts, (a, b)), shape=(vox.size, vox.size))
+    return vox, g
+
+
+@dataclass
+class Tip:
+    """An extremity of a region: the voxels within ``hand.length_m`` of its tip, how wide the region
+    is behind that, and how much of the tip itself continues beyond what was seen."""
+
+    voxels: np.ndarray  # global voxel indices
+    width_behind_m: float
+    continues: float  # share of the points at the tip that go on (a sleeve, hair, the border)
+
+
+def extremities(cl: Clusters, k: int, continues_vox: np.ndarray, cfg: HandConfig) -> list[Tip]:
+    """Tips of region ``k``: accumulative geodesic extrema (Plagemann et al. 2010) from the region's
+    middle, on its voxel graph. ``continues_vox`` is, per voxel of the region, the share of its
+    points where the region goes on beyond what was seen."""
+    assert cl.centroids is not None and cl.voxel_points is not None
+    vox, g = _region_graph(cl, k)
+    n = vox.size
+    if n < 3:
+        return []
+    cent = cl.centroids[vox]
+    weight = cl.voxel_points[vox].astype(np.float64)
+    mid = int(np.argmin(np.linalg.norm(cent - (weight[:, None] * cent).sum(axis=0) / weight.sum(), axis=1)))
+    d = dijkstra(g, directed=False, indices=mid)
+    d = np.where(np.isfinite(d), d, 0.0)
+    from_mid = d.copy()
+    tips: list[Tip] = []
+    L = cfg.length_m
+    for _ in range(MAX_TIPS):
+        t = int(np.argmax(d))
+        # An extremity sticks out from the middle by a hand's length, and is most of one from the others.
+        if d[t] < 0.6 * L or from_mid[t] < L:
+            break
+        dt = dijkstra(g, directed=False, indices=t)
+        patch = dt <= L
+        behind = (dt > L) & (dt <= L + 0.05)
+        at_tip = dt <= 0.04
+        width = float(principal(cent[behind])[0][0]) if behind.sum() >= 3 else 0.0
+        cont = float((continues_vox[at_tip] * weight[at_tip]).sum() / max(weight[at_tip].sum(), 1.0))
+        tips.append(Tip(vox[patch], width, cont))
+        d = np.minimum(d, np.where(np.isfinite(dt), dt, np.inf))
+    return tips
+
+
+def palm_centre(surface_m: np.ndarray, offset_m: float) -> np.ndarray:
+    """Move a visible-surface point ``offset_m`` farther along its camera ray, to the palm centre."""
+    n = float(np.linalg.norm(surface_m))
+    return surface_m if n == 0 else surface_m * (1.0 + offset_m / n)
+
+
+def _hypothesis(idx: np.ndarray, pts: np.ndarray, u: np.ndarray, v: np.ndarray, shape: tuple[int, int],
+                region: int, extremity: bool, cfg: HandConfig, offset_m: float,
+                band_m: tuple[float, float] = (0.0, np.inf)) -> Hypothesis:
+    p = pts[idx]
+    size, _, sd = principal(p)
+    surface = np.median(p, axis=0).astype(np.float64)
+    cu, cv = u[idx], v[idx]
+    h, w = shape
+    b = cfg.border_px
+    bbox = (int(cu.min()), int(cv.min()), int(cu.max()), int(cv.max()))
+    cut = bbox[0] <= b or bbox[1] <= b or bbox[2] >= w - 1 - b or bbox[3] >= h - 1 - b
+    # The depth band cuts too: a floor or a wall at its far limit ends there, not where it ends.
+    zs = p[:, 2]
+    cut = cut or float(zs.max()) >= band_m[1] - BAND_CUT_M or float(zs.min()) <= band_m[0] + BAND_CUT_M
+    z = float(surface[2])
+    hyp = Hypothesis(idx, palm_centre(surface, offset_m), z, size, thickness(sd, z), float(sd[1]), bbox, bool(cut),
+                     extremity, region)
+    if is_flat(size, sd, z, cfg):
+        hyp.reason, hyp.detail = "flat", f"{100 * hyp.thickness_m:.1f} cm thick over {100 * size[1]:.0f} cm"
+    elif size[0] < cfg.min_size_m or size[1] < cfg.min_width_m:
+        hyp.reason, hyp.detail = "too small", f"{100 * size[0]:.0f} x {100 * size[1]:.0f} cm"
+    elif size[1] > cfg.max_width_m or size[0] > cfg.max_size_m:
+        hyp.reason, hyp.detail = "too big", f"{100 * size[0]:.0f} x {100 * size[1]:.0f} cm"
+    elif cut and size[0] > CUT_MAX * cfg.max_size_m:
+        # Cut by the border or the depth band, what is seen is the least it measures: more than a hand.
+        hyp.reason, hyp.detail = "too big", f"cut, and already {100 * size[0]:.0f} cm long"
+    return hyp
+
+
+def shape_score(hyp: Hypothesis, cfg: HandConfig) -> float:
+    """How hand-like a candidate's own shape is, 0-1: palm-sized (length and width within the hand's
+    limits, falling off over 10 cm outside them) and not flat (thickness against its width)."""
+    length, width = float(hyp.size[0]), float(hyp.size[1])
+    s_len = np.clip(1.0 - max(length - cfg.max_size_m, cfg.min_size_m - length, 0.0) / 0.1, 0.0, 1.0)
+    s_wid = np.clip(1.0 - max(width - cfg.max_width_m, 0.0) / 0.1, 0.0, 1.0)
+    s_thk = 1.0 if width < FLAT_MIN_WIDTH_M else np.clip(hyp.thickness_m / max(2 * cfg.flat_ratio * hyp.width_sd_m,
+                                                                               1e-6), 0.0, 1.0)
+    return float(s_len * s_wid * s_thk)
+
+
+def _goes_on_at_both_ends(p: np.ndarray, goes_on: np.ndarray) -> bool:
+    """Does a region continue beyond what was seen at both ends of its long axis (within 3 cm of each)?"""
+    q = p.astype(np.float64) - p.mean(axis=0)
+    _, vecs = np.linalg.eigh(q.T @ q)
+    s = q @ vecs[:, -1]
+    lo, hi = s <= s.min() + 0.03, s >= s.max() - 0.03
+    return bool(goes_on[lo].mean() > PIECE_END and goes_on[hi].mean() > PIECE_END)
+
+
+def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
+               continues: Callable[[np.ndarray], np.ndarray], shape: tuple[int, int], cfg: HandConfig,
+               offset_m: float, band_m: tuple[float, float] = (0.0, np.inf)) -> list[Hypothesis]:
+    """Every region's candidates. ``continues(idx)`` says, for the points ``idx``, where the region
+    goes on beyond what was seen (attached to a non-skin surface, or on the image or search-region
+    border); it is asked only for regions longer than a hand."""
+    out: list[Hypothesis] = []
+    assert cl.voxel_of_point is not None and cl.voxel_label is not None
+    nv = cl.voxel_label.shape[0]
+    for k in range(cl.count):
+        idx = np.flatnonzero(cl.labels == k)
+        whole = _hypothesis(idx, pts, u, v, shape, k, False, cfg, offset_m, band_m)
+        if whole.size[0] <= cfg.max_size_m:
+            piece = whole.reason is None and whole.size[0] >= PIECE_MIN_M
+            if piece and _goes_on_at_both_ends(pts[idx], continues(idx)):
+                # A piece of a limb (a bare forearm between its cuff and a hand hidden behind the back):
+                # a hand has a free end.
+                whole.reason, whole.detail = "too big", "goes on at both ends: a piece of a limb"
+            out.append(whole)  # a hand, or flat, too wide or too small: judged whole
+            continue
+        # Longer than a hand: its extremities (a flat surface's are its corners, and flat again).
+        vop = cl.voxel_of_point[idx]
+        share = np.bincount(vop, weights=continues(idx).astype(np.float64), minlength=nv) / np.maximum(
+            np.bincount(vop, minlength=nv), 1)
+        found = False
+        for tip in extremities(cl, k, share[np.flatnonzero(cl.voxel_label == k)], cfg):
+            if tip.continues > CONTINUES_MAX:
+                continue  # the region goes on there (a sleeve end, the hair, a border): not an end
+            sel = idx[np.isin(vop, tip.voxels)]
+            if sel.size < 8:
+                continue
+            hyp = _hypothesis(sel, pts, u, v, shape, k, True, cfg, offset_m, band_m)
+            if hyp.reason is None and tip.width_behind_m > cfg.limb_width_m:
+                # The edge of a surface, not the end of a limb.
+                hyp.reason, hyp.detail = "too big", f"{100 * tip.width_behind_m:.0f} cm wide behind its tip"
+            out.append(hyp)
+            found = True
+        if not found:
+            whole.detail = f"{100 * whole.size[0]:.0f} x {100 * whole.size[1]:.0f} cm with no free end"
+            out.append(whole)
+    return out

@@ -1,0 +1,162 @@
+"""Which candidate is the followed hand: identity over time, as a multi-target tracker would keep it.
+
+The followed hand is a Kalman track (``track.HandTrack``). Each frame:
+
+1. a candidate within the gate of its prediction (``hand.gate_m`` plus three predicted standard
+   deviations) is that hand (the nearest to the prediction);
+2. every other candidate is matched to a tentative track (nearest within ``TENTATIVE_GATE_M``) or
+   starts one; a tentative track is *confirmed* once seen in ``hand.confirm_frames`` searches (a
+   search that covered its place and missed it takes one back);
+3. a confirmed track nearer the robot than the followed hand by ``hand.switch_margin_m`` takes
+   over (the person's other hand came nearer), as does any confirmed track when the followed hand
+   is not seen. With no followed hand at all, a candidate seen ``hand.acquire_frames`` frames in a
+   row, or one that a healthy skeleton hand agrees with, is taken up.
+
+So an object or another person that shows up far from the followed hand has to earn it over several
+frames and can never take over in a one-frame jump; the original's "nearest the robot" choice is
+kept among the hands that did.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.config import HandConfig
+from pipeline.skin.hypotheses import Hypothesis
+
+TENTATIVE_GATE_M = 0.15
+AGREE_M = 0.10  # a skeleton hand this close to a candidate agrees with it
+
+
+@dataclass
+class Tentative:
+    id: int
+    position_m: np.ndarray
+    last_t: float
+    hits: int = 1
+    seen_now: bool = True
+
+
+class HandIdentity:
+    """Holds the followed hand's identity and the tentative tracks of every other candidate."""
+
+    def __init__(self) -> None:
+        self.followed_id: int | None = None
+        self.tentative: dict[int, Tentative] = {}
+        self.switched = False  # the last choice started a new followed hand (the Kalman track restarts)
+        self.misses = 0  # searches in a row that did not see the followed hand
+        self._next = 1
+
+    def reset(self) -> None:
+        self.followed_id = None
+        self.tentative = {}
+        self.misses = 0
+
+    def _new_id(self) -> int:
+        self._next += 1
+        return self._next - 1
+
+    def choose(self, t: float, hyps: Sequence[Hypothesis], prediction: tuple[np.ndarray, np.ndarray] | None,
+               robot_m: np.ndarray, skeleton_hands: Sequence[np.ndarray], covered: object, cfg: HandConfig,
+               lost_after_s: float) -> Hypothesis | None:
+        """The followed hand among the valid ``hyps`` of this frame (None: not seen this frame).
+
+        ``prediction`` is the followed track's (position, covariance) at ``t`` (None: no track);
+        ``covered(p)`` says whether this frame's search covered position ``p``. Every hypothesis gets
+        its ``track`` and ``confirmed``; the one returned is the followed hand."""
+        valid = [h for h in hyps if h.reason is None]
+        self.switched = False
+        followed: Hypothesis | None = None
+        if prediction is None:
+            self.followed_id = None
+        elif valid:
+            pos, cov = prediction
+            gate = cfg.gate_m + 3.0 * float(np.sqrt(max(float(np.linalg.eigvalsh(cov).max()), 0.0)))
+            d = [float(np.linalg.norm(h.position - pos)) for h in valid]
+            k = int(np.argmin(d))
+            if d[k] <= gate:
+                followed = valid[k]
+                followed.track, followed.confirmed = self.followed_id, True
+
+        # Everything else: tentative tracks.
+        for tr in self.tentative.values():
+            tr.seen_now = False
+        others = [h for h in valid if h is not followed]
+        free = dict(self.tentative)
+        for h in sorted(others, key=lambda x: float(np.linalg.norm(x.position - robot_m))):
+            best: Tentative | None = None
+            best_d = TENTATIVE_GATE_M
+            for tr in free.values():
+                dd = float(np.linalg.norm(tr.position_m - h.position))
+                if dd < best_d:
+                    best, best_d = tr, dd
+            if best is None:
+                best = Tentative(self._new_id(), h.position.copy(), t)
+                self.tentative[best.id] = best
+            else:
+                del free[best.id]
+                best.position_m, best.last_t, best.hits = h.position.copy(), t, best.hits + 1
+            best.seen_now = True
+            h.track = best.id
+            agree = any(float(np.linalg.norm(s - h.position)) <= AGREE_M for s in skeleton_hands)
+            h.confirmed = best.hits >= cfg.confirm_frames or (agree and best.hits >= cfg.acquire_frames)
+        for tid, tr in list(self.tentative.items()):
+            if not tr.seen_now and covered(tr.position_m):  # type: ignore[operator]
+                tr.hits -= 1
+            if tr.hits <= 0 or t - tr.last_t > lost_after_s:
+                del self.tentative[tid]
+
+        def dist(h: Hypothesis) -> float:
+            return float(np.linalg.norm(h.position - robot_m))
+
+        confirmed = [h for h in others if h.confirmed]
+        if followed is not None:
+            self.misses = 0
+            nearer = [h for h in confirmed if dist(h) < dist(followed) - cfg.switch_margin_m]
+            if nearer:
+                return self._take(t, min(nearer, key=dist), followed, cfg)
+            return followed
+        if prediction is not None:
+            # The followed hand is not seen: after as many searches as a new hand needs to be confirmed
+            # (at once if a healthy skeleton hand agrees), a confirmed one takes over.
+            self.misses += 1
+            agreed = [h for h in confirmed if any(float(np.linalg.norm(s - h.position)) <= AGREE_M
+                                                  for s in skeleton_hands)]
+            pool = agreed if self.misses < cfg.confirm_frames else confirmed
+            if pool:
+                return self._take(t, min(pool, key=dist), None, cfg)
+        if prediction is None:
+            ready = []
+            for h in others:
+                tr_h = self.tentative.get(h.track if h.track is not None else -1)
+                agree = any(float(np.linalg.norm(s - h.position)) <= AGREE_M for s in skeleton_hands)
+                # Cut by the image border, its size is unknown: it needs the skeleton or full confirmation.
+                need = cfg.confirm_frames if h.cut else cfg.acquire_frames
+                if agree or (tr_h is not None and tr_h.hits >= need):
+                    ready.append(h)
+            if ready:
+                return self._take(t, min(ready, key=dist), None, cfg)
+        return None
+
+    def nearer_pending(self, t: float, followed_m: np.ndarray, robot_m: np.ndarray, cfg: HandConfig) -> bool:
+        """Is a candidate seen lately nearer the robot than the followed hand, and not yet confirmed?
+        Then it is worth searching the whole frame until it is (or it goes away)."""
+        limit = float(np.linalg.norm(followed_m - robot_m)) - cfg.switch_margin_m
+        return any(t - tr.last_t <= 0.3 and float(np.linalg.norm(tr.position_m - robot_m)) < limit
+                   for tr in self.tentative.values())
+
+    def _take(self, t: float, h: Hypothesis, old: Hypothesis | None, cfg: HandConfig) -> Hypothesis:
+        """``h`` becomes the followed hand; the previous one (if seen) goes on as a confirmed tentative."""
+        if old is not None and self.followed_id is not None:
+            self.tentative[self.followed_id] = Tentative(self.followed_id, old.position.copy(), t, cfg.confirm_frames)
+            old.track, old.confirmed = self.followed_id, True
+        self.switched = True
+        self.misses = 0
+        tid = h.track if h.track is not None else self._new_id()
+        self.tentative.pop(tid, None)
+        self.followed_id = tid
+        h.track, h.confirmed = tid, True
+        return h

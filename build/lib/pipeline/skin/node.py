@@ -1,0 +1,494 @@
+"""The skin branch node: one frame in, ``/object`` (the followed skin hand) and its candidates out."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from pipeline.config import JOINT_NAMES, Config, SkinConfig
+from pipeline.messages import Candidate, Frame, Joints, SkinResult, vec3
+from pipeline.select import FrozenJoints
+from pipeline.skin.adaptive import ThresholdTuner
+from pipeline.skin.calibrate import PersonCalibrator, face_pixels, model_of
+from pipeline.skin.clusters import euclidean_clusters
+from pipeline.skin.colour import PersonModel, balance, grey_world_gains, person_mask, skin_mask
+from pipeline.skin.depth import back_project, depth_candidates
+from pipeline.skin.face import outside_head
+from pipeline.skin.facedetect import FaceBoxes
+from pipeline.skin.head import HeadTracks, head_shape
+from pipeline.skin.hypotheses import Hypothesis, attached_points, hypotheses, palm_centre, shape_score
+from pipeline.skin.identity import HandIdentity
+from pipeline.skin.track import HandTrack, search_region
+
+J = {n: i for i, n in enumerate(JOINT_NAMES)}
+HEAD = J["head"]
+HANDS = (J["left_hand"], J["right_hand"])
+ARMS = tuple((J[f"{s}_shoulder"], J[f"{s}_elbow"], J[f"{s}_hand"]) for s in ("left", "right"))
+FACE_BOX_GROW = 0.15
+NEARER_HINT_M = 0.05
+FOREARM_M = 0.30  # when the tracker puts the hand on the elbow, the hand is within this of the elbow
+HEAD_BEHIND_FACE_M = 0.06  # a head's centre lies this far behind its visible face
+COLLAPSED_M = 0.12
+CALIBRATE_EVERY = 5  # frames between calibration samples (auto mode)
+
+__all__ = ["SkinNode", "palm_centre"]
+
+
+def in_boxes(u: np.ndarray, v: np.ndarray, boxes: tuple[tuple[int, int, int, int], ...]) -> np.ndarray:
+    inside = np.zeros(u.shape, dtype=bool)
+    for u0, v0, u1, v1 in boxes:
+        gu, gv = FACE_BOX_GROW * (u1 - u0), FACE_BOX_GROW * (v1 - v0)
+        inside |= (u >= u0 - gu) & (u <= u1 + gu) & (v >= v0 - gv) & (v <= v1 + gv)
+    return inside
+
+
+@dataclass
+class Arms:
+    """What a healthy skeleton says about where hands can be: its arm chains and hand joints."""
+
+    chains: list[tuple[np.ndarray, np.ndarray, np.ndarray]]  # (shoulder, elbow, hand), hand may be collapsed
+    hands: list[np.ndarray]  # hand joints that are believable (not frozen, not on the elbow)
+
+    def distance(self, p: np.ndarray) -> float:
+        """How far ``p`` is from where the skeleton's arms end: their hand joints, or, for an arm
+        whose hand the tracker put on the elbow, anywhere within a forearm of that elbow."""
+        best = np.inf
+        for _, el, ha in self.chains:
+            if float(np.linalg.norm(ha - el)) < COLLAPSED_M:
+                d = max(float(np.linalg.norm(p - el)) - FOREARM_M, 0.0)
+            else:
+                d = float(np.linalg.norm(p - ha))
+            best = min(best, d)
+        return float(best)
+
+
+@dataclass
+class _Search:
+    result: SkinResult  # without object and candidates until the identity step
+    hyps: list[Hypothesis] = dataclasses.field(default_factory=list)
+    covered: Callable[[np.ndarray], bool] = lambda p: True
+    followed: Hypothesis | None = None
+    cand: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # depth-band (u, v, z) searched
+    skin: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # skin (u, v, z) after face removal
+
+
+class SkinNode:
+    """Skin branch. Consumes a ``Frame``, the latest ``Joints`` and the latest ``FaceBoxes``;
+    produces ``SkinResult``.
+
+    Order of work, cheapest cut first: search region (Kalman prediction) -> depth band -> colour
+    test on the surviving pixels -> back-projection -> removal of every known head (skeleton /head,
+    detector faces, heads found from depth shape) and of skin behind the face -> clustering ->
+    hand hypotheses (``hypotheses``: whole regions, or the extremities of longer ones; flat, too
+    big or too small ones rejected) -> evidence (head shape, detector boxes, a healthy skeleton's
+    arms, the image border) -> identity (``identity``: the followed hand, confirmation of new ones).
+    ``/object`` is the followed hand's palm centre. CPU-bound: the engine runs it off the event loop.
+    """
+
+    name = "skin"
+
+    def __init__(self) -> None:
+        self.waiting_reason: str | None = None
+        self.tuner = ThresholdTuner()
+        self.track = HandTrack()
+        self.identity = HandIdentity()
+        self.heads = HeadTracks()
+        self.calibrator = PersonCalibrator()
+        self._frozen = FrozenJoints()
+        self._since_full = 0
+        self._last_followed: tuple[np.ndarray, float] | None = None
+
+    def open(self) -> None:
+        self.waiting_reason = None
+        self._last_followed = None
+        self.track.reset()
+        self.identity.reset()
+        self.heads.reset()
+        self.calibrator.reset()
+
+    def close(self) -> None:
+        pass
+
+    # -- inputs -------------------------------------------------------------------------------
+
+    def _fresh_faces(self, cfg: Config, frame: Frame, faces: FaceBoxes | None) -> FaceBoxes | None:
+        if faces is None or not cfg.face.detector.enabled:
+            return None
+        return faces if abs(frame.stamp_s - faces.stamp_s) <= cfg.face.detector.max_age_s else None
+
+    def _update_heads(self, cfg: Config, frame: Frame, joints: Joints | None, faces: FaceBoxes | None) -> None:
+        """The skeleton's /head and the detector's faces are heads; so were the shape-found ones."""
+        if joints is not None and abs(frame.stamp_s - joints.stamp_s) <= cfg.face.head_max_age_s:
+            head = joints.get(HEAD)
+            if head is not None:
+                self.heads.update(head, joints.stamp_s, "skeleton")
+        if faces is not None:
+            for c in faces.centres_m:
+                if c is not None:
+                    self.heads.update(c, faces.stamp_s, "detector")
+
+    def _arms(self, cfg: Config, frame: Frame, joints: Joints | None) -> Arms | None:
+        """A healthy skeleton's arms, or None when it tells nothing. Healthy: fresh, and both arms
+        tracked and not frozen; with one arm missing or frozen, a hand could be at the end of that
+        arm, so the skeleton cannot say where hands are not."""
+        fresh = joints is not None and abs(frame.stamp_s - joints.stamp_s) <= cfg.selector.skeleton_max_age_s
+        frozen = self._frozen.update(joints if fresh else None, cfg.selector.frozen_frames)
+        if not fresh or frozen:
+            return None
+        assert joints is not None
+        chains, hands = [], []
+        for sh_i, el_i, ha_i in ARMS:
+            sh, el, ha = joints.get(sh_i), joints.get(el_i), joints.get(ha_i)
+            if sh is None or el is None or ha is None:
+                return None
+            a = (np.asarray(sh), np.asarray(el), np.asarray(ha))
+            chains.append(a)
+            if float(np.linalg.norm(a[2] - a[1])) >= COLLAPSED_M:
+                hands.append(a[2])
+        return Arms(chains, hands)
+
+    @staticmethod
+    def _skeleton_hand_nearer(cfg: Config, frame: Frame, joints: Joints | None, predicted: np.ndarray) -> bool:
+        """Does the skeleton put a hand nearer the robot than the tracked one? Then the whole frame
+        is searched: the hand nearest the robot may have changed (the region would miss it)."""
+        if joints is None or abs(frame.stamp_s - joints.stamp_s) > cfg.selector.skeleton_max_age_s:
+            return False
+        robot = np.asarray(cfg.robot.position_m)
+        tracked = float(np.linalg.norm(predicted - robot))
+        for j in HANDS:
+            h = joints.get(j)
+            if h is not None and np.linalg.norm(np.asarray(h) - predicted) > cfg.track.roi_margin_m and (
+                    float(np.linalg.norm(np.asarray(h) - robot)) < tracked - NEARER_HINT_M):
+                return True
+        return False
+
+    def _colour_first(self, cfg: Config, frame: Frame, sc: SkinConfig, stride: int,
+                      roi: tuple[int, int, int, int] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The original's order: the colour test on every sampled pixel, then the depth band."""
+        h, w = frame.shape
+        u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
+        vv, uu = np.mgrid[-(-v0 // stride) * stride:v1:stride, -(-u0 // stride) * stride:u1:stride]
+        uu, vv = uu.ravel(), vv.ravel()
+        colour_ok = self._colour_test(cfg, frame, frame.rgb[vv, uu])
+        uu, vv = uu[colour_ok], vv[colour_ok]
+        d = frame.depth_mm[vv, uu]
+        band = (d > 0) & (d >= sc.depth.near_m * 1000) & (d <= sc.depth.far_m * 1000)
+        # Already skin: the caller's colour test passes them all again (the slow path pays twice).
+        return uu[band], vv[band], d[band].astype(np.float32) * np.float32(0.001)
+
+    # -- one search ---------------------------------------------------------------------------
+
+    def people(self, cfg: Config, stamp_s: float) -> list[PersonModel]:
+        """The person skin models in use: the operator's (fixed), the learnt one (auto), or none."""
+        cal = cfg.skin.calibration
+        if cal.mode == "fixed":
+            m = model_of(cal.crcb_mean, cal.crcb_cov)
+            return [m] if m is not None else []
+        if cal.mode == "auto":
+            m = self.calibrator.current(stamp_s)
+            return [m] if m is not None else []
+        return []
+
+    def _colour_test(self, cfg: Config, frame: Frame, pixels: np.ndarray) -> np.ndarray:
+        """Skin or not for depth-band pixels: the person's own colour once calibrated, else the
+        configured colour test (tuned ranges when adaptive), after the white balance if asked."""
+        sc = cfg.skin
+        gains = grey_world_gains(frame.rgb) if sc.white_balance == "grey_world" else None
+        px = balance(pixels, gains)
+        people = self.people(cfg, frame.stamp_s)
+        if people:
+            return person_mask(px, people, sc.calibration.max_distance, sc.calibration.min_llr)
+        return skin_mask(px, sc.color_space, sc, self.tuner.ranges(sc))
+
+    def _drop_behind_head(self, cfg: Config, joints: Joints | None, frame: Frame) -> np.ndarray | None:
+        """The followed person's head, for dropping skin behind it: the skeleton's, else the known
+        head nearest the robot."""
+        if joints is not None and abs(frame.stamp_s - joints.stamp_s) <= cfg.face.head_max_age_s:
+            h = joints.get(HEAD)
+            if h is not None:
+                return np.asarray(h)
+        tracks = self.heads.current(frame.stamp_s, cfg.face.head_max_age_s)
+        if not tracks:
+            return None
+        robot = np.asarray(cfg.robot.position_m)
+        return min(tracks, key=lambda t: float(np.linalg.norm(t.position_m - robot))).position_m
+
+    def _search(self, cfg: Config, frame: Frame, faces: FaceBoxes | None, joints: Joints | None,
+                arms: Arms | None, pred: tuple[np.ndarray, np.ndarray] | None,
+                roi: tuple[int, int, int, int] | None) -> _Search:
+        sc = cfg.skin
+        h, w = frame.shape
+        stride = max(1, round(sc.stride * w / 640))
+        searched = (roi[2] - roi[0]) * (roi[3] - roi[1]) if roi is not None else h * w
+        heads = self.heads.current(frame.stamp_s, cfg.face.head_max_age_s)
+        heads_m = tuple(vec3(t.position_m) or (0.0, 0.0, 0.0) for t in heads)
+
+        def empty(reason: str, depth_points: int = 0, skin_points: int = 0, face_removed_points: int = 0,
+                  removed: int = 0, cands: tuple[Candidate, ...] = ()) -> _Search:
+            return _Search(SkinResult(frame.seq, frame.stamp_s, None, cands, reason=reason, roi_px=roi,
+                                      searched_px=searched, depth_points=depth_points, skin_points=skin_points,
+                                      face_removed_points=face_removed_points, removed_clusters=removed,
+                                      heads_m=heads_m), cand=cand)
+
+        if sc.depth_first:
+            u, v, z = depth_candidates(frame.depth_mm, sc.depth.near_m, sc.depth.far_m, stride, roi)
+        else:
+            u, v, z = self._colour_first(cfg, frame, sc, stride, roi)
+        cand: tuple[np.ndarray, np.ndarray, np.ndarray] | None = (u, v, z)
+        n_depth = int(z.size)
+        if n_depth == 0:
+            where = " in the search region" if roi is not None else ""
+            cand = None
+            return empty(f"no depth reading in range {sc.depth.near_m}-{sc.depth.far_m} m{where}")
+        is_skin = self._colour_test(cfg, frame, frame.rgb[v, u])
+        su, sv, sz = u[is_skin], v[is_skin], z[is_skin]
+        n_skin = int(sz.size)
+        if n_skin == 0:
+            return empty(f"no {sc.color_space} skin pixels in depth range", depth_points=n_depth)
+        pts = back_project(su, sv, sz, frame.K)
+
+        keep = np.ones(n_skin, dtype=bool)
+        if cfg.face.remove_near_head:
+            for hd in heads:
+                keep &= outside_head(pts, tuple(hd.position_m), cfg.face.radius_m)
+        behind = self._drop_behind_head(cfg, joints, frame) if cfg.face.drop_behind else None
+        if behind is not None:
+            keep &= pts[:, 2] <= behind[2] + cfg.face.behind_margin_m
+        removed = int(n_skin - keep.sum())
+        pts, su, sv, sz = pts[keep], su[keep], sv[keep], sz[keep]
+        if pts.shape[0] == 0:
+            return empty("all skin points lie at the face", n_depth, n_skin, removed)
+
+        cc = sc.cluster
+        cl = euclidean_clusters(pts, cc.voxel_m, cc.tolerance_m, cc.min_points, cc.max_points)
+        if cl.count == 0:
+            return empty(f"no skin cluster of {cc.min_points}-{cc.max_points} points", n_depth, n_skin, removed)
+        # Where a region goes on beyond what was seen: a non-skin surface at the same depth (sleeve,
+        # hair), or the border of the image or of the search region.
+        u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
+        def continues(idx: np.ndarray) -> np.ndarray:
+            pu, pv = su[idx], sv[idx]
+            edge = (pu < u0 + 2 * stride) | (pu >= u1 - 2 * stride) | (pv < v0 + 2 * stride) | (pv >= v1 - 2 * stride)
+            return edge | attached_points(pu, pv, sz[idx], u, v, z, is_skin, frame.shape, stride)
+
+        hyps = hypotheses(pts, su, sv, cl, continues, frame.shape, cfg.hand, sc.palm_offset_m,
+                          (sc.depth.near_m, sc.depth.far_m))
+        self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
+
+        def covered(p: np.ndarray) -> bool:
+            if p[2] <= 0.1:
+                return False
+            pu = frame.K[0, 0] * p[0] / p[2] + frame.K[0, 2]
+            pv = frame.K[1, 1] * p[1] / p[2] + frame.K[1, 2]
+            return bool(u0 <= pu < u1 and v0 <= pv < v1)
+
+        return _Search(SkinResult(frame.seq, frame.stamp_s, None, roi_px=roi, searched_px=searched,
+                                  depth_points=n_depth, skin_points=n_skin, face_removed_points=removed,
+                                  heads_m=heads_m), hyps, covered, None, cand, (su, sv, sz))
+
+    @staticmethod
+    def _followed_in(s: _Search, pred: tuple[np.ndarray, np.ndarray] | None, cfg: Config) -> bool:
+        """Did this search see a candidate where the followed hand is predicted?"""
+        if pred is None:
+            return False
+        gate = cfg.hand.gate_m + 3.0 * float(np.sqrt(max(float(np.linalg.eigvalsh(pred[1]).max()), 0.0)))
+        return any(h.reason is None and float(np.linalg.norm(h.position - pred[0])) <= gate for h in s.hyps)
+
+    def _decide(self, cfg: Config, frame: Frame, s: _Search, arms: Arms | None,
+                pred: tuple[np.ndarray, np.ndarray] | None) -> _Search:
+        """The identity step: which candidate is the followed hand; the result with its candidates."""
+        robot = np.asarray(cfg.robot.position_m)
+        chosen = self.identity.choose(frame.stamp_s, s.hyps, pred, robot, arms.hands if arms is not None else [],
+                                      s.covered, cfg.hand, cfg.track.lost_after_s)
+        cands = self._candidates(cfg, s.hyps, chosen, robot)
+        rejected = sum(1 for c in cands if c.status == "rejected")
+        if chosen is None and not s.hyps:
+            return s  # nothing to choose from: the search's own reason stands
+        if chosen is None:
+            reasons = sorted({c.reason for c in cands if c.reason})
+            why = "no hand among the skin candidates" + (f" ({', '.join(reasons)})" if reasons else "")
+            res = dataclasses.replace(s.result, candidates=cands, reason=why, removed_clusters=rejected)
+        else:
+            res = dataclasses.replace(s.result, object_m=vec3(chosen.position), candidates=cands, reason=None,
+                                      removed_clusters=rejected)
+        return dataclasses.replace(s, result=res, followed=chosen)
+
+    def _evidence(self, cfg: Config, frame: Frame, hyps: list[Hypothesis], heads: list, faces: FaceBoxes | None,
+                  arms: Arms | None, pts: np.ndarray, su: np.ndarray, sv: np.ndarray,
+                  pred: tuple[np.ndarray, np.ndarray] | None) -> None:
+        """Reasons from outside the candidate's own shape: heads, detector boxes, head shape, the skeleton."""
+        face_boxes = faces.boxes_px if faces is not None else ()
+        hf = cfg.face.head
+        for hyp in hyps:
+            if hyp.reason not in (None, "too big"):
+                continue
+            near_head = any(float(np.linalg.norm(hyp.position - t.position_m)) < cfg.face.radius_m
+                            for t in heads)
+            if near_head and cfg.face.remove_near_head:
+                hyp.reason, hyp.detail = "face", "at a known head"
+                continue
+            if face_boxes and float(in_boxes(su[hyp.idx], sv[hyp.idx], face_boxes).mean()) >= cfg.face.detector.overlap:
+                hyp.reason, hyp.detail = "face", "in a face detector box"
+                continue
+            # A candidate a healthy skeleton hand agrees with is that hand, whatever its shape. Else a
+            # face-sized one, even one already too big or going on at both ends (hair above, the neck
+            # below), is tested for a head: a head found is kept as a track and removed from then on.
+            on_hand = arms is not None and any(float(np.linalg.norm(hyp.position - a)) < 0.15 for a in arms.hands)
+            if hf.enabled and not on_hand and 0.08 <= hyp.size[0] <= 0.34 and hyp.size[1] <= hf.max_width_m:
+                shape = head_shape(frame.depth_mm, frame.K, pts[hyp.idx].mean(axis=0).astype(np.float64),
+                                   int(sv[hyp.idx].min()), hyp.surface_z, hf)
+                if shape.head:
+                    hyp.reason, hyp.head = "face", True
+                    hyp.detail = (f"head-shaped: {100 * shape.face_w_m:.0f} cm wide, shoulders "
+                                  f"{100 * (shape.shoulders_w_m or 0):.0f} cm below")
+                    centre = palm_centre(np.median(pts[hyp.idx], axis=0).astype(np.float64), HEAD_BEHIND_FACE_M)
+                    self.heads.update(centre, frame.stamp_s, "shape")
+                    continue
+            if hyp.reason is not None:
+                continue
+            if arms is not None:
+                hyp.arm_distance_m = arms.distance(hyp.position)
+                if hyp.arm_distance_m > cfg.hand.arm_gate_m:
+                    hyp.reason = "not on an arm"
+                    hyp.detail = f"{100 * hyp.arm_distance_m:.0f} cm from the nearer hand joint"
+                    continue
+
+    @staticmethod
+    def _candidates(cfg: Config, hyps: list[Hypothesis], chosen: Hypothesis | None,
+                    robot: np.ndarray) -> tuple[Candidate, ...]:
+        out = []
+        for hyp in hyps:
+            if hyp is chosen:
+                status, reason = "followed", None
+            elif hyp.reason is None and hyp.confirmed:
+                status, reason = "hand", None
+            else:
+                status, reason = "rejected", hyp.reason or "new and unconfirmed"
+            # Hand-likeness for the operator: its own shape, times what the skeleton and time say.
+            score = shape_score(hyp, cfg.hand)
+            if hyp.arm_distance_m is not None:
+                score *= float(np.exp(-max(hyp.arm_distance_m - 0.05, 0.0) / 0.15))
+            if reason == "face":
+                score = 0.0
+            elif not hyp.confirmed:
+                score *= 0.5
+            out.append(Candidate(
+                position_m=vec3(hyp.position) or (0.0, 0.0, 0.0), points=int(hyp.idx.size), bbox_px=hyp.bbox,
+                distance_to_robot_m=float(np.linalg.norm(hyp.position - robot)),
+                size_m=(float(hyp.size[0]), float(hyp.size[1]), float(hyp.size[2])), status=status,  # type: ignore[arg-type]
+                reason=reason, score=round(score, 3), track=hyp.track, extremity=hyp.extremity, detail=hyp.detail,
+                arm_distance_m=None if hyp.arm_distance_m is None else round(hyp.arm_distance_m, 3)))
+        return tuple(out)
+
+    # -- the frame ----------------------------------------------------------------------------
+
+    def process(self, cfg: Config, frame: Frame, joints: Joints | None = None,
+                faces: FaceBoxes | None = None) -> SkinResult:
+        tc = cfg.track
+        faces = self._fresh_faces(cfg, frame, faces)
+        self._update_heads(cfg, frame, joints, faces)
+        arms = self._arms(cfg, frame, joints)
+        if tc.kalman:
+            pred = self.track.predict(frame.stamp_s, tc)
+        else:  # no filter: the last position stands for the prediction (identity needs one)
+            last = self._last_followed
+            pred = None if last is None or frame.stamp_s - last[1] > tc.lost_after_s else (
+                last[0], np.eye(3) * tc.measurement_noise_m**2)
+        roi = None
+        robot = np.asarray(cfg.robot.position_m)
+        if (pred is not None and tc.roi and self._since_full + 1 < tc.full_frame_every
+                and not self._skeleton_hand_nearer(cfg, frame, joints, pred[0])
+                and not self.identity.nearer_pending(frame.stamp_s, pred[0], robot, cfg.hand)):
+            roi = search_region(pred[0], pred[1], frame.K, frame.shape, tc)
+        s = self._search(cfg, frame, faces, joints, arms, pred, roi)
+        searched = s.result.searched_px
+        if roi is not None and not self._followed_in(s, pred, cfg):
+            s = self._search(cfg, frame, faces, joints, arms, pred, None)  # lost in the region: the whole frame
+            searched += s.result.searched_px
+        s = self._decide(cfg, frame, s, arms, pred)
+        self._since_full = 0 if s.result.roi_px is None else self._since_full + 1
+
+        res = s.result
+        if res.object_m is not None:
+            self._last_followed = (np.asarray(res.object_m), frame.stamp_s)
+            if tc.kalman:
+                if self.identity.switched:
+                    self.track.reset()  # another hand: a new track, not a jump of the old one
+                self.track.update(frame.stamp_s, res.object_m, tc)
+        self._adapt(cfg, frame, s, arms)
+        self._calibrate(cfg, frame, s, arms, joints)
+        filtered = cov = vel = None
+        if self.track.active:
+            filtered = vec3(self.track.position())
+            vel = vec3(self.track.velocity())
+            cov = tuple(float(x) for x in self.track.covariance().ravel())
+        self.waiting_reason = res.reason if res.object_m is None else None
+        return dataclasses.replace(res, filtered_m=filtered, covariance_m2=cov, velocity_m_s=vel, searched_px=searched)
+
+    def _calibrate(self, cfg: Config, frame: Frame, s: _Search, arms: Arms | None, joints: Joints | None) -> None:
+        """``calibration.mode: auto``: learn the person's skin from a vouched-for face (full-frame
+        searches, every ``CALIBRATE_EVERY`` frames), then from the followed hand when it is a whole,
+        confirmed hand on a healthy arm."""
+        if cfg.skin.calibration.mode != "auto" or s.cand is None or frame.seq % CALIBRATE_EVERY:
+            return
+        hyp = s.followed
+        if (hyp is not None and s.skin is not None and not hyp.extremity and hyp.confirmed
+                and (arms is None or (hyp.arm_distance_m or 0.0) <= 0.15)):
+            su, sv, _ = s.skin
+            self.calibrator.learn(frame.rgb[sv[hyp.idx], su[hyp.idx]], frame.stamp_s, "hand")
+        if s.result.roi_px is not None:
+            return
+        head = self._drop_behind_head(cfg, joints, frame)  # the followed person's: skeleton, else nearest
+        if head is None:
+            return
+        vouched = any(float(np.linalg.norm(t.position_m - head)) < 0.1 for t in
+                      self.heads.current(frame.stamp_s, cfg.face.head_max_age_s))
+        if vouched:
+            u, v, z = s.cand
+            self.calibrator.learn(face_pixels(frame.rgb, frame.K, np.asarray(head), u, v, z), frame.stamp_s, "face")
+
+    def _adapt(self, cfg: Config, frame: Frame, s: _Search, arms: Arms | None) -> None:
+        """Tune the colour ranges only from inside the followed hand's own silhouette (its skin pixels
+        and the holes between them, at its depth: a hand whose colour drifts), when it is a whole hand
+        (not the tip of a region that may be a sleeve), confirmed, and on an arm when the skeleton can
+        tell; before that, from a face the skeleton or the head finder vouches for. Never from
+        clothing, an object or another person: those are outside the silhouette."""
+        sc = cfg.skin
+        if not sc.adaptive.enabled or s.skin is None or s.cand is None:
+            return
+        su, sv, _ = s.skin
+        hyp = s.followed
+        if hyp is not None:
+            if hyp.extremity or not hyp.confirmed or (arms is not None and (hyp.arm_distance_m or 0.0) > 0.15):
+                return
+            stride = max(1, round(sc.stride * frame.shape[1] / 640))
+            u0, v0, u1, v1 = hyp.bbox
+            grid = np.zeros(((v1 - v0) // stride + 1, (u1 - u0) // stride + 1), np.uint8)
+            grid[(sv[hyp.idx] - v0) // stride, (su[hyp.idx] - u0) // stride] = 1
+            closed = cv2.morphologyEx(grid, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))  # the holes, not beyond
+            u, v, z = s.cand
+            box = (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1) & (np.abs(z - hyp.surface_z) < 0.05)
+            bu, bv = u[box], v[box]
+            inside = closed[(bv - v0) // stride, (bu - u0) // stride] > 0
+            self.tuner.update(sc, frame.rgb[bv[inside], bu[inside]])
+            return
+        if self.tuner.updates > 0:
+            return
+        heads = [t for t in self.heads.current(frame.stamp_s, cfg.face.head_max_age_s)
+                 if t.source in ("skeleton", "shape") and t.position_m[2] > 0.3]
+        if not heads:
+            return
+        head = heads[0].position_m
+        r_px = frame.K[0, 0] * 0.06 / head[2]
+        hu = frame.K[0, 0] * head[0] / head[2] + frame.K[0, 2]
+        hv = frame.K[1, 1] * head[1] / head[2] + frame.K[1, 2]
+        if s.cand is None:
+            return
+        u, v, z = s.cand
+        sel = (np.abs(u - hu) < r_px) & (np.abs(v - hv) < r_px) & (np.abs(z - (head[2] - 0.08)) < 0.06)
+        self.tuner.update(sc, frame.rgb[v[sel], u[sel]], gate_scale=2.5, pcts=(15.0, 85.0))
+

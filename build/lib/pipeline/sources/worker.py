@@ -1,0 +1,64 @@
+"""Render synthetic frames in a separate process, a frame or two ahead.
+
+A camera driver hands over frames from C code without holding Python's GIL; a synthetic scene
+rendered in the server's own process would compete for it with the pipeline (and add up to a
+switch interval of latency to every frame). So the live synthetic source renders in a worker
+process and only receives the finished arrays.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import queue
+from typing import Any
+
+from pipeline.messages import Frame
+
+PREFETCH = 2
+
+
+def _serve(args: tuple[Any, ...], out: Any, stop: Any) -> None:
+    from pipeline.sources.scenes import SyntheticScene
+
+    scene = SyntheticScene(*args)
+    parent = mp.parent_process()
+    i = 0
+    while not stop.is_set():
+        f = scene.render(i)
+        while not stop.is_set():
+            if parent is not None and not parent.is_alive():
+                return  # the server died without stopping us: do not render for nobody
+            try:
+                out.put((i, f.rgb, f.depth_mm, f.K, f.skeleton_m, f.hand_gt_m, f.face_gt_m, f.faces_gt_m), timeout=0.2)
+                break
+            except queue.Full:
+                continue
+        i += 1
+
+
+class RenderWorker:
+    """A process rendering frames 0, 1, 2, ... of a scene; ``next()`` returns them in order."""
+
+    def __init__(self, args: tuple[Any, ...]):
+        ctx = mp.get_context("spawn")  # no fork: the server has threads
+        self._queue = ctx.Queue(maxsize=PREFETCH)
+        self._stop = ctx.Event()
+        self._proc = ctx.Process(target=_serve, args=(args, self._queue, self._stop), daemon=True,
+                                 name="handtrack-render")
+        self._proc.start()
+
+    def next(self, timeout_s: float = 30.0) -> Frame:
+        try:
+            i, rgb, depth, K, skel, hand, face, faces = self._queue.get(timeout=timeout_s)
+        except queue.Empty:
+            alive = self._proc.is_alive()
+            raise RuntimeError(f"synthetic render worker {'stalled' if alive else 'died'}") from None
+        return Frame(i, 0.0, rgb, depth, K, skel, hand, face, faces)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._proc.join(timeout=2)
+        if self._proc.is_alive():
+            self._proc.terminate()
+            self._proc.join(timeout=2)
+        self._queue.close()

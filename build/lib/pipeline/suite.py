@@ -1,0 +1,285 @@
+"""``handtrack eval --random N``: run the random scene suite (``sources.episodes``) and score it.
+
+Each episode is rendered, run through the same graph as ``handtrack track`` (lockstep, every frame)
+with the episode's robot position, and every frame is scored against the render's ground truth:
+
+- error (cm): distance of ``/hand_followed`` to the true palm centre, where a hand is visible;
+- availability: % of frames with a visible hand that have an estimate;
+- ``face_frames``: frames whose estimate lies on a face (any person's head or neck) and not within
+  10 cm of the followed hand; ``object_frames``: the same for a non-hand object or another person;
+  ``body_frames``: the same for the person's own clothes or arm (what the estimate landed on is
+  the class of the nearest labelled surface point, within 12 cm);
+- ``false_rate``: % of frames without a visible hand that have an estimate.
+
+The same figures are given per drawn condition (``by_condition``), so a failure shows its cause,
+and per episode (the worst ones are listed in the report). Episodes run in parallel processes.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from multiprocessing import get_context
+from typing import Any
+
+import numpy as np
+
+from pipeline.config import Config, apply_patch
+
+ON_HAND_M = 0.10
+LABEL_RADIUS_M = 0.12
+TIE_M, TIE_FRACTION = 0.05, 0.05  # two hands this close to equally near the robot are both the followed hand
+
+# Targets of the hypotheses issue (default config, >= 200 episodes).
+TARGETS: list[tuple[str, str, float]] = [
+    ("availability", ">=", 95.0), ("median_cm", "<=", 2.0), ("p95_cm", "<=", 5.0), ("face_frames", "<=", 0),
+    ("object_pct", "<=", 0.5), ("false_rate", "<=", 1.0),
+]
+
+
+@dataclass
+class EpisodeScore:
+    """Per-frame outcome of one episode (arrays of length ``frames``)."""
+
+    index: int
+    conditions: dict[str, str]
+    visible: np.ndarray  # bool: a hand of the followed person is visible
+    hidden: np.ndarray  # bool: no pixel of either hand is visible
+    have: np.ndarray  # bool: /hand_followed has a position
+    err_cm: np.ndarray  # float: error where visible & have, else NaN
+    landed: np.ndarray  # int8: class the estimate landed on when not on the hand (-1: on the hand / none)
+    skin_have: np.ndarray  # bool: /object has a position
+    skin_err_cm: np.ndarray
+    frame_ms: list[float]
+    miss_reasons: dict[str, int]  # why no position was published while a hand was visible
+
+
+def truth_error_m(est: np.ndarray, hands: np.ndarray, robot: np.ndarray) -> float:
+    """Distance to the followed hand: the visible hand nearest the robot, or, when the other hand is
+    no more than ``TIE_M`` or ``TIE_FRACTION`` of that distance farther, whichever of the two the
+    estimate is nearer: both are equally the hand to hand over to."""
+    ok = np.isfinite(hands).all(axis=1)
+    if not ok.any():
+        return math.nan
+    h = hands[ok]
+    d_robot = np.linalg.norm(h - robot, axis=1)
+    valid = h[d_robot <= d_robot.min() + max(TIE_M, TIE_FRACTION * d_robot.min())]
+    return float(np.linalg.norm(valid - est, axis=1).min())
+
+
+def landed_on(est: np.ndarray, pts: np.ndarray, cls: np.ndarray, hand_visible: bool) -> int:
+    """The class (``episodes.CLASSES``) of the labelled surface nearest a wrong estimate (within
+    ``LABEL_RADIUS_M``), -1 when there is none. A hand too little visible to count is no false hit."""
+    from pipeline.sources.episodes import HAND
+
+    if pts.shape[0] == 0:
+        return -1
+    d2 = np.einsum("ij,ij->i", pts - est, pts - est)
+    k = int(np.argmin(d2))
+    if d2[k] > LABEL_RADIUS_M**2:
+        return -1
+    c = int(cls[k])
+    return -1 if c == HAND and not hand_visible else c
+
+
+def _positions(msgs: Sequence[dict[str, Any] | None]) -> np.ndarray:
+    out = np.full((len(msgs), 3), np.nan)
+    for i, m in enumerate(msgs):
+        if m is not None and m.get("position") is not None:
+            p = m["position"]
+            out[i] = (p["x"], p["y"], p["z"])
+    return out
+
+
+def run_episode(seed: int, index: int, frames: int, config_json: dict[str, Any],
+                resolution: str = "vga") -> EpisodeScore:
+    """Render, track and score one episode (picklable: runs in a worker process)."""
+    import cv2
+
+    from pipeline.config import validate_config
+    from pipeline.offline import run_offline
+    from pipeline.recording import Recording
+    from pipeline.sources.episodes import Episode
+
+    cv2.setNumThreads(1)
+    config = validate_config(config_json)
+    ep = Episode(seed, index, resolution, config.source.fps)
+    rendered = [ep.render(i) for i in range(frames)]
+    rec = Recording.from_frames([f for f, _ in rendered])
+    cfg = apply_patch(config, {"robot": {"position_m": list(ep.robot_c)}})
+    run = asyncio.run(run_offline(rec, cfg, ("/hand_followed", "/object")))
+    est = _positions(run.messages["/hand_followed"])
+    skin = _positions(run.messages["/object"])
+    assert rec.hand_gt is not None
+    gt = rec.hand_gt.astype(np.float64)
+    robot = np.asarray(ep.robot_c)
+    visible = np.asarray(np.isfinite(gt).all(axis=1))
+    # A hand that shows a few pixels only is neither visible nor hidden: such frames count for neither.
+    hidden = np.array([t.hand_px == 0 for _, t in rendered]) & ~visible
+    have = np.asarray(np.isfinite(est).all(axis=1))
+    skin_have = np.asarray(np.isfinite(skin).all(axis=1))
+    err = np.full(frames, np.nan)
+    skin_err = np.full(frames, np.nan)
+    landed = np.full(frames, -1, dtype=np.int8)
+    for i in range(frames):
+        t = rendered[i][1]
+        if visible[i] and have[i]:
+            err[i] = truth_error_m(est[i], t.hands, robot) * 100
+        if visible[i] and skin_have[i]:
+            skin_err[i] = truth_error_m(skin[i], t.hands, robot) * 100
+        if have[i] and not (np.isfinite(err[i]) and err[i] / 100 <= ON_HAND_M):
+            landed[i] = landed_on(est[i], t.points, t.classes, bool(visible[i]))
+    misses: dict[str, int] = {}
+    for j in np.flatnonzero(visible & ~have):
+        m = run.messages["/hand_followed"][int(j)]
+        why = str((m or {}).get("reason") or "no message")
+        misses[why] = misses.get(why, 0) + 1
+    return EpisodeScore(index, dict(ep.conditions), visible, hidden, have, err, landed, skin_have, skin_err,
+                        list(run.frame_times_s), misses)
+
+
+def figures(scores: Sequence[EpisodeScore]) -> dict[str, Any]:
+    """The suite's figures over ``scores`` (all episodes, or those of one condition)."""
+    from pipeline.sources.episodes import BODY, FACE, HAND, OBJECT, OTHER
+
+    if not scores:
+        return {}
+    vis = np.concatenate([s.visible for s in scores])
+    hid = np.concatenate([s.hidden for s in scores])
+    have = np.concatenate([s.have for s in scores])
+    err = np.concatenate([s.err_cm for s in scores])
+    landed = np.concatenate([s.landed for s in scores])
+    skin_have = np.concatenate([s.skin_have for s in scores])
+    skin_err = np.concatenate([s.skin_err_cm for s in scores])
+    e = err[np.isfinite(err)]
+    se = skin_err[np.isfinite(skin_err)]
+    n = int(vis.size)
+
+    def pct(a: int, b: int) -> float:
+        return round(100.0 * a / b, 2) if b else math.nan
+
+    obj = int(np.isin(landed, (OBJECT, OTHER)).sum())
+    misses: dict[str, int] = {}
+    for s in scores:
+        for k, v in s.miss_reasons.items():
+            misses[k] = misses.get(k, 0) + v
+    return {
+        "episodes": len(scores),
+        "frames": n,
+        "visible_frames": int(vis.sum()),
+        "availability": pct(int((vis & have).sum()), int(vis.sum())),
+        "median_cm": round(float(np.median(e)), 2) if e.size else math.nan,
+        "p95_cm": round(float(np.percentile(e, 95)), 2) if e.size else math.nan,
+        "face_frames": int((landed == FACE).sum()),
+        "object_frames": obj,
+        "object_pct": pct(obj, n),
+        "other_person_frames": int((landed == OTHER).sum()),
+        "body_frames": int((landed == BODY).sum()),
+        "other_hand_frames": int((landed == HAND).sum()),  # the followed person's other hand
+        "false_rate": pct(int((have & hid).sum()), int(hid.sum())),
+        "unavailable_because": dict(sorted(misses.items(), key=lambda kv: -kv[1])[:8]),
+        "skin": {"availability": pct(int((vis & skin_have).sum()), int(vis.sum())),
+                 "median_cm": round(float(np.median(se)), 2) if se.size else math.nan,
+                 "p95_cm": round(float(np.percentile(se, 95)), 2) if se.size else math.nan},
+    }
+
+
+def by_condition(scores: Sequence[EpisodeScore]) -> dict[str, dict[str, dict[str, Any]]]:
+    """``figures`` per drawn condition and value (an episode with two objects counts for both)."""
+    groups: dict[str, dict[str, list[EpisodeScore]]] = {}
+    for s in scores:
+        for key, value in s.conditions.items():
+            for v in value.split(","):
+                groups.setdefault(key, {}).setdefault(v, []).append(s)
+    return {k: {v: figures(g) for v, g in sorted(vals.items())} for k, vals in sorted(groups.items())}
+
+
+def check(fig: dict[str, Any]) -> list[dict[str, Any]]:
+    """Each target with its value; ``met`` is None when there was nothing to measure it on."""
+    out = []
+    for metric, op, value in TARGETS:
+        got = fig.get(metric, math.nan)
+        met = None if not np.isfinite(got) else bool(got <= value if op == "<=" else got >= value)
+        out.append({"metric": metric, "op": op, "target": value, "value": got, "met": met})
+    return out
+
+
+def episode_summary(s: EpisodeScore) -> dict[str, Any]:
+    f = figures([s])
+    return {"index": s.index, "conditions": s.conditions,
+            **{k: f[k] for k in ("availability", "median_cm", "p95_cm", "face_frames", "object_frames",
+                                 "body_frames", "other_hand_frames", "false_rate")}}
+
+
+def run_suite(episodes: int, seed: int, frames: int, config: Config, jobs: int | None = None,
+              progress: Callable[[str], None] | None = None, only: Sequence[int] | None = None,
+              resolution: str = "vga") -> tuple[dict[str, Any], list[EpisodeScore]]:
+    """Run episodes 0..episodes-1 (or ``only``) of suite ``seed``; the report's ``random`` object."""
+    indices = list(only) if only is not None else list(range(episodes))
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(indices)))
+    cfg_json = config.model_dump(mode="json")
+    scores: list[EpisodeScore] = []
+    if progress is not None:
+        progress(f"0/{len(indices)} episodes")
+    if jobs == 1:
+        for k, i in enumerate(indices):
+            scores.append(run_episode(seed, i, frames, cfg_json, resolution))
+            if progress is not None:
+                progress(f"{k + 1}/{len(indices)} episodes")
+    else:
+        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+            futures = [pool.submit(run_episode, seed, i, frames, cfg_json, resolution) for i in indices]
+            for k, fut in enumerate(futures):
+                scores.append(fut.result())
+                if progress is not None:
+                    progress(f"{k + 1}/{len(indices)} episodes")
+    overall = figures(scores)
+    times = np.concatenate([np.asarray(s.frame_ms) for s in scores]) * 1000 if scores else np.zeros(0)
+    per_episode = [episode_summary(s) for s in scores]
+    worst = sorted(per_episode, key=lambda e: (-(e["face_frames"] + e["object_frames"]),
+                                               e["availability"] if np.isfinite(e["availability"]) else 101,
+                                               -(e["p95_cm"] if np.isfinite(e["p95_cm"]) else 0)))
+    result = {
+        "seed": seed, "frames_per_episode": frames, **overall,
+        "frame_ms_p50": round(float(np.percentile(times, 50)), 2) if times.size else math.nan,
+        "targets": check(overall),
+        "by_condition": by_condition(scores),
+        "episodes_detail": per_episode,
+        "worst": [e["index"] for e in worst[:10]],
+    }
+    return result, scores
+
+
+def markdown(result: dict[str, Any]) -> str:
+    """The random suite's section of ``report.md``."""
+
+    def f(v: Any) -> str:
+        return "–" if isinstance(v, float) and not np.isfinite(v) else f"{v:g}" if isinstance(v, float) else str(v)
+
+    cols = ("episodes", "frames", "availability", "median_cm", "p95_cm", "face_frames", "object_frames",
+            "body_frames", "false_rate")
+    lines = [f"## Random suite (seed {result['seed']}, {result['episodes']} episodes x "
+             f"{result['frames_per_episode']} frames)", "",
+             "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols),
+             "| " + " | ".join(f(result[c]) for c in cols) + " |", ""]
+    missed = [t for t in result["targets"] if t["met"] is False]
+    lines.append("Every target met." if not missed else "Targets missed: " + "; ".join(
+        f"{t['metric']} {f(t['value'])} (target {t['op']} {t['target']:g})" for t in missed))
+    lines += ["", "### By condition", "", "| condition | value | " + " | ".join(cols) + " |",
+              "|" + "---|" * (len(cols) + 2)]
+    for key, vals in result["by_condition"].items():
+        for v, fig in vals.items():
+            lines.append(f"| {key} | {v} | " + " | ".join(f(fig[c]) for c in cols) + " |")
+    lines += ["", "### Worst episodes", "", "| episode | availability | median_cm | p95_cm | face | object | body "
+              "| false_rate | conditions |", "|---|---|---|---|---|---|---|---|---|"]
+    by_index = {e["index"]: e for e in result["episodes_detail"]}
+    for i in result["worst"]:
+        e = by_index[i]
+        cond = ", ".join(f"{k}={v}" for k, v in e["conditions"].items())
+        lines.append(f"| {i} | {f(e['availability'])} | {f(e['median_cm'])} | {f(e['p95_cm'])} | {e['face_frames']} "
+                     f"| {e['object_frames']} | {e['body_frames']} | {f(e['false_rate'])} | {cond} |")
+    return "\n".join(lines) + "\n"

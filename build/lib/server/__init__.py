@@ -1,0 +1,1 @@
+"""The HTTP/WebSocket face of the hand tracker: reads what the graph publishes, writes config."""

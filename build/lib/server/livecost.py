@@ -1,0 +1,200 @@
+"""What the live path costs, measured from outside: ``handtrack serve`` in a subprocess replaying a
+VGA recording at 30 Hz, N WebSocket clients on ``/ws/hand``; CPU time (user + system) of the
+whole server process tree per published frame, read from /proc through psutil. Also ``track``
+over the same recording (wall clock per frame, loading excluded) and the floor (one colour
+conversion plus one threshold per frame) on the same frames, so ratios come from one run."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import psutil
+import yaml
+
+from server.latency import free_port
+
+
+def _tree_cpu_s(proc: psutil.Process) -> float:
+    total = 0.0
+    for p in [proc, *proc.children(recursive=True)]:
+        try:
+            t = p.cpu_times()
+            total += t.user + t.system
+        except psutil.NoSuchProcess:
+            pass
+    return total
+
+
+async def _listen(url: str, n: int, seconds: float) -> int:
+    from websockets.asyncio.client import connect
+
+    got = 0
+
+    async def one() -> None:
+        nonlocal got
+        async with connect(url, open_timeout=10, max_queue=None) as ws:
+            end = time.monotonic() + seconds
+            while (left := end - time.monotonic()) > 0:
+                try:
+                    await asyncio.wait_for(ws.recv(), timeout=left)
+                except TimeoutError:
+                    break
+                got += 1
+
+    await asyncio.gather(*(one() for _ in range(n)))
+    return got
+
+
+def live_cpu(recording: Path, clients: tuple[int, ...] = (1, 20), seconds: float = 10.0,
+             extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Per client count: CPU ms of the server tree per published frame, and the rate it published."""
+    import httpx
+
+    port = free_port()
+    cfg = {"source": {"kind": "replay", "path": str(recording), "loop": True, "realtime": True}, **(extra or {})}
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg_path = Path(tmp) / "config.yaml"
+        cfg_path.write_text(yaml.safe_dump(cfg))
+        proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--config", str(cfg_path), "--port",
+                                 str(port), "--log-level", "warning"], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        base = f"http://127.0.0.1:{port}"
+        try:
+            deadline = time.monotonic() + 30
+            while True:
+                try:
+                    if httpx.get(f"{base}/api/health", timeout=1).json()["state"] == "tracking":
+                        break
+                except (httpx.HTTPError, ValueError):
+                    pass
+                if time.monotonic() > deadline or proc.poll() is not None:
+                    raise RuntimeError("server did not start tracking")
+                time.sleep(0.2)
+            ps = psutil.Process(proc.pid)
+            out: dict[str, Any] = {}
+            for n in clients:
+                async def run(n: int = n) -> tuple[float, float, int, int]:
+                    task = asyncio.ensure_future(_listen(f"ws://127.0.0.1:{port}/ws/hand", n, seconds + 2.0))
+                    await asyncio.sleep(1.0)  # every client connected and receiving
+                    h0 = (await asyncio.to_thread(httpx.get, f"{base}/api/health")).json()
+                    c0, t0 = _tree_cpu_s(ps), time.monotonic()
+                    await asyncio.sleep(seconds)
+                    c1, t1 = _tree_cpu_s(ps), time.monotonic()
+                    h1 = (await asyncio.to_thread(httpx.get, f"{base}/api/health")).json()
+                    got = await task
+                    frames = h1["nodes"]["publish_hand"]["processed"] - h0["nodes"]["publish_hand"]["processed"]
+                    return c1 - c0, t1 - t0, frames, got
+
+                cpu, wall, frames, got = asyncio.run(run())
+                out[str(n)] = {"cpu_ms_per_frame": round(1000 * cpu / max(frames, 1), 3),
+                               "published_hz": round(frames / wall, 2), "cpu_pct": round(100 * cpu / wall, 1),
+                               "messages_received": got}
+            return out
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+def track_cost(recording: Path) -> dict[str, Any]:
+    """``track`` on the recording (loading excluded): wall ms per frame."""
+    from pipeline.config import Config
+    from pipeline.offline import track_async
+    from pipeline.recording import load_recording
+
+    rec = load_recording(recording)
+    cfg = Config()
+    asyncio.run(track_async(rec, cfg))  # warm-up: imports, caches
+    t = time.perf_counter()
+    asyncio.run(track_async(rec, cfg))
+    dt = time.perf_counter() - t
+    return {"ms_per_frame": round(1000 * dt / len(rec), 3), "fps": round(len(rec) / dt, 1), "frames": len(rec)}
+
+
+def measure_live(frames: int = 90, seconds: float = 10.0, clients: tuple[int, ...] = (1, 20)) -> dict[str, Any]:
+    """The live-path figures of ``handtrack bench``: server CPU per frame, ``track``, the floor."""
+    import cv2
+
+    from pipeline.bench import floor_cost
+    from pipeline.recording import save_recording
+    from pipeline.sources.synthetic import synth_recording
+
+    rec = synth_recording("handover", frames, 0, "vga")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "handover_vga.npz"
+        save_recording(rec, path)
+        cv2.setNumThreads(1)
+        floor = floor_cost([rec.frame(i) for i in range(len(rec))])
+        track = track_cost(path)
+        live = live_cpu(path, clients, seconds)
+    floor_ms = floor["p50_ms"]
+    return {"floor": floor, "track": track, "server": live,
+            "server_over_floor": {k: round(v["cpu_ms_per_frame"] / floor_ms, 2) for k, v in live.items()},
+            "track_over_floor": round(track["ms_per_frame"] / floor_ms, 2)}
+
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+def demo_rate(seconds: float = 60.0, chromium: str = CHROMIUM) -> dict[str, Any]:
+    """The README's first command (the synthetic scene at 30 Hz) with the status page open in
+    Chromium (Playwright): the published rate, sampled every second for ``seconds``."""
+    import httpx
+    from playwright.sync_api import sync_playwright
+
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--log-level",
+                             "warning"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    base = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                if httpx.get(f"{base}/api/health", timeout=1).json()["state"] == "tracking":
+                    break
+            except (httpx.HTTPError, ValueError):
+                pass
+            if time.monotonic() > deadline or proc.poll() is not None:
+                raise RuntimeError("server did not start tracking")
+            time.sleep(0.2)
+        ps = psutil.Process(proc.pid)
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
+            page = browser.new_page()
+            page.goto(base + "/")
+            time.sleep(3.0)  # the page connected and drawing
+            h0 = httpx.get(f"{base}/api/health").json()
+            c0, t0 = _tree_cpu_s(ps), time.monotonic()
+            rates = []
+            while time.monotonic() - t0 < seconds:
+                time.sleep(1.0)
+                rates.append(httpx.get(f"{base}/api/health").json()["nodes"]["publish_hand"]["hz"])
+            c1, t1 = _tree_cpu_s(ps), time.monotonic()
+            h1 = httpx.get(f"{base}/api/health").json()
+            browser.close()
+        frames = h1["nodes"]["publish_hand"]["processed"] - h0["nodes"]["publish_hand"]["processed"]
+        return {"seconds": round(t1 - t0, 1), "mean_hz": round(frames / (t1 - t0), 2),
+                "min_hz_1s": round(min(rates), 2) if rates else float("nan"),
+                "server_cpu_ms_per_frame": round(1000 * (c1 - c0) / max(frames, 1), 2),
+                "server_cpu_pct": round(100 * (c1 - c0) / (t1 - t0), 1)}
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+if __name__ == "__main__":
+    print(json.dumps(measure_live(), indent=1))
