@@ -8,6 +8,7 @@ there is not activated), so nothing is downloaded and nothing from the source tr
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -39,8 +40,9 @@ def test_wheel_installs_and_serves_outside_the_tree(tmp_path: Path) -> None:
 
     env_dir = tmp_path / "venv"
     venv.create(env_dir, with_pip=False)
-    site = Path(subprocess.check_output([str(env_dir / "bin" / "python"), "-c",
-                                         "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True).strip())
+    py = str(env_dir / "bin" / "python")
+    site = Path(subprocess.check_output([py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                                        text=True).strip())
     (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     r = subprocess.run([sys.executable, "-m", "pip", "--python", str(env_dir / "bin" / "python"), "install",
                         "--no-deps", "--quiet", str(wheels[0])], capture_output=True, text=True, timeout=300)
@@ -61,10 +63,8 @@ def test_wheel_installs_and_serves_outside_the_tree(tmp_path: Path) -> None:
         state = None
         while time.monotonic() < deadline and state != "tracking":
             assert proc.poll() is None, proc.stdout.read().decode() if proc.stdout else ""
-            try:
+            with contextlib.suppress(httpx.HTTPError):
                 state = httpx.get(base + "/api/health", timeout=1).json()["state"]
-            except httpx.HTTPError:
-                pass
             time.sleep(0.3)
         assert state == "tracking"
         page = httpx.get(base + "/")

@@ -209,7 +209,7 @@ def list_bag(path: str | Path, cfg: Config) -> str:
     lines = ["| topic | type | messages | encoding | used as |", "|---|---|---|---|---|"]
     for r in rows:
         role = role_of.get(r["topic"], "")
-        if role in ("color", "depth") and use_points or role == "points" and not use_points:
+        if (role in ("color", "depth") and use_points) or (role == "points" and not use_points):
             role = f"({role}, not needed)"
         if r["topic"] in (cfg.source.topics.tf, cfg.source.topics.tf_static) and r["type"].startswith("tf2_msgs"):
             role = "tf (skeleton)"

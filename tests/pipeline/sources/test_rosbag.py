@@ -110,7 +110,7 @@ def test_error_paths_name_what_is_wrong(tmp_path: Path, rec: Recording) -> None:
     other = apply_patch(Config(), {"source": {"topics": {"depth": "/kinect/depth", "points": "/none"}}})
     two = tmp_path / "two_colour.bag"
     write_bag(short, two, Config(), ros=1, also_colour="/camera/rgb/image_rect_color")
-    with pytest.raises(BagError, match="several colour image .*image_color, /camera/rgb/image_rect_color"):
+    with pytest.raises(BagError, match=r"several colour image .*image_color, /camera/rgb/image_rect_color"):
         load_bag(two, apply_patch(Config(), {"source": {"topics": {"color": "/kinect/rgb"}}}))
     notes: list[str] = []
     assert len(load_bag(good, other, notes=notes)) == 2  # one depth image topic: that one, and said so
