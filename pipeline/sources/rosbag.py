@@ -229,8 +229,8 @@ def load_bag(path: str | Path, cfg: Config, progress: Callable[[int, int], None]
     try:
         topics = {c.topic for c in reader.connections}
         chosen, subs = resolve_topics(inventory(reader), cfg)
-        for n in subs:
-            log.warning("%s: %s", p.name, n)
+        for note in subs:
+            log.warning("%s: %s", p.name, note)
         if notes is not None:
             notes.extend(subs)
         tc = cfg.source.topics.model_copy(update={k: v for k, v in chosen.items() if v is not None})
