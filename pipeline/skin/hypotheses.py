@@ -168,12 +168,19 @@ def extremities(cl: Clusters, k: int, continues_vox: np.ndarray, cfg: HandConfig
     from_mid = d.copy()
     tips: list[Tip] = []
     L = cfg.length_m
-    for _ in range(MAX_TIPS):
+    reach = min(L, 0.5 * float(from_mid.max()))
+    for _ in range(2 * MAX_TIPS):
         t = int(np.argmax(d))
-        # An extremity sticks out from the middle by a hand's length, and is most of one from the others.
-        if d[t] < 0.6 * L or from_mid[t] < L:
+        # An extremity sticks out from the middle by a hand's length, or, in a region too short for
+        # that (a forearm and its hand, 20-32 cm), by half the region's reach (its two ends); and it
+        # is most of a hand's length from the tips already found.
+        if len(tips) == MAX_TIPS or d[t] < 0.6 * L or from_mid[t] < reach:
             break
         dt = dijkstra(g, directed=False, indices=t)
+        if from_mid[dt <= 0.03].max() > from_mid[t] + 0.005:
+            # Not a geodesic extremum (the side of a limb, farther along it goes on): not a tip.
+            d = np.minimum(d, np.where(np.isfinite(dt), dt, np.inf))
+            continue
         patch = dt <= L
         behind = (dt > L) & (dt <= L + 0.05)
         at_tip = dt <= 0.04

@@ -33,6 +33,13 @@ NEARER_HINT_M = 0.05
 FOREARM_M = 0.30  # when the tracker puts the hand on the elbow, the hand is within this of the elbow
 HEAD_BEHIND_FACE_M = 0.06  # a head's centre lies this far behind its visible face
 COLLAPSED_M = 0.12
+# The forearm test: elbow -> hand joint is the forearm plus the wrist-to-palm-centre (about 25 + 8 cm
+# for an adult), so the wrist lies at about 0.75 of it; a candidate's centre short of 0.6 is on the
+# forearm, 4 cm and more behind the wrist. Within 6 cm of the segment (a forearm's radius plus the
+# tracker's noise), and farther than 12 cm from every hand joint (a hand is never taken for this).
+FOREARM_T = 0.6
+FOREARM_RADIUS_M = 0.06
+FOREARM_CLEAR_M = 0.12
 CALIBRATE_EVERY = 5  # frames between calibration samples (auto mode)
 
 __all__ = ["SkinNode", "palm_centre"]
@@ -64,6 +71,24 @@ class Arms:
                 d = float(np.linalg.norm(p - ha))
             best = min(best, d)
         return float(best)
+
+    def on_forearm(self, p: np.ndarray) -> float | None:
+        """Where along a forearm ``p`` lies, as a share of elbow -> hand (0 at the elbow), when it is
+        on one (within ``FOREARM_RADIUS_M`` of the segment, short of the hand by ``FOREARM_T``) and
+        not near any hand joint; else None. A bare forearm whose hand is hidden (behind the back, in
+        a pocket) is skin of a hand's size, but it lies behind the wrist."""
+        if any(float(np.linalg.norm(p - h)) < FOREARM_CLEAR_M for h in self.hands):
+            return None
+        for _, el, ha in self.chains:
+            axis = ha - el
+            n2 = float(axis @ axis)
+            if n2 < COLLAPSED_M**2:
+                continue
+            t = float((p - el) @ axis) / n2
+            off = float(np.linalg.norm(p - (el + t * axis)))
+            if 0.0 <= t < FOREARM_T and off < FOREARM_RADIUS_M:
+                return t
+        return None
 
 
 @dataclass
@@ -355,6 +380,11 @@ class SkinNode:
                 if hyp.arm_distance_m > cfg.hand.arm_gate_m:
                     hyp.reason = "not on an arm"
                     hyp.detail = f"{100 * hyp.arm_distance_m:.0f} cm from the nearer hand joint"
+                    continue
+                along = arms.on_forearm(hyp.position)
+                if along is not None:
+                    hyp.reason = "on the forearm"
+                    hyp.detail = f"{100 * along:.0f} % of the way from elbow to hand joint: behind the wrist"
                     continue
 
     @staticmethod

@@ -95,7 +95,30 @@ def test_every_candidate_says_why_it_is_not_the_hand() -> None:
     ep = episode(2, shirt="beige", sleeves="long", skin=LIGHT_SKIN, motion="reach")
     res = run(ep, 10)
     reasons = {c.reason for _, _, r in res for c in r.candidates if c.status == "rejected"}
-    allowed = {"face", "flat", "too big", "too small", "not on an arm", "new and unconfirmed"}
+    allowed = {"face", "flat", "too big", "too small", "not on an arm", "on the forearm", "new and unconfirmed"}
     assert reasons and reasons <= allowed
     assert all(0.0 <= c.score <= 1.0 for _, _, r in res for c in r.candidates)
     assert Config().hand.max_size_m < 0.25  # a whole skin region longer than a hand is split, never kept
+
+
+def test_a_bare_forearm_whose_hand_is_behind_the_back_is_not_the_hand() -> None:
+    """Rolled sleeves, the hand goes behind the back: what is left in view is a hand-sized stub of
+    forearm. A healthy skeleton says it lies behind the wrist: no position while the hand is hidden."""
+    ep = episode(4, seed=0, shirt="grey", sleeves="rolled", skin=LIGHT_SKIN, motion="behind_back")
+    res = run(ep, 70)
+    hidden = [r for f, t, r in res if t.hand_px == 0]
+    assert len(hidden) > 10
+    assert sum(r.object_m is not None for r in hidden) <= 1
+    assert any(c.reason == "on the forearm" for r in hidden for c in r.candidates)
+
+
+def test_the_forearm_test_spares_the_hand_and_a_collapsed_arm() -> None:
+    from pipeline.skin.node import Arms
+
+    sh, el, ha = np.array([0.2, -0.3, 1.5]), np.array([0.25, 0.0, 1.5]), np.array([0.25, 0.32, 1.45])
+    arms = Arms([(sh, el, ha), (-sh, -el, -ha)], [ha, -ha])
+    assert arms.on_forearm(el + 0.4 * (ha - el)) == pytest.approx(0.4)  # mid-forearm
+    assert arms.on_forearm(ha + np.array([0.0, 0.02, 0.0])) is None  # the hand itself
+    assert arms.on_forearm(el + 0.4 * (ha - el) + np.array([0.1, 0.0, 0.0])) is None  # beside the forearm
+    collapsed = Arms([(sh, el, el + 0.01)], [])
+    assert collapsed.on_forearm(el + np.array([0.0, 0.1, 0.0])) is None  # the tracker put the hand on the elbow
