@@ -33,6 +33,10 @@ robot:
   # The hand-over point of the robot, beside the camera: 0.5 m right, 0.6 m below and 0.3 m
   # ahead of it in the room, expressed in the camera frame (which looks down by 20 degrees).
   position_m: [0.5, 0.46, 0.49]
+  base_frame_id: base_link  # the robot's base frame (Foxglove /tf: base -> camera)
+  base_from_camera:         # the camera's pose in the base frame
+    translation_m: [0.0, 0.0, 0.0]
+    rotation_xyzw: [0.0, 0.0, 0.0, 1.0]
 
 skin:
   color_space: ycbcr        # ycbcr | hsv | normrg | combined (all of `combined` agree) | model | kovac
@@ -157,6 +161,14 @@ predict:                    # /ws/hand?rate=HZ: constant-velocity prediction bet
 rosbridge:                  # /rosbridge: the rosbridge v2 protocol for ROS tooling
   ros_version: 1            # 1: stamp {secs, nsecs} and header.seq; 2: stamp {sec, nanosec}
   max_queue: 100            # largest queue_length a subscriber may ask for
+
+foxglove:                   # Foxglove: image, cloud, skeleton, candidates, hands (pip install 'handtrack-rgbd[foxglove]')
+  enabled: false            # a live Foxglove WebSocket server
+  host: 127.0.0.1
+  port: 8765                # 0: any free port
+  cloud_stride: 4           # every n-th depth-band pixel each way in /cloud
+  image_width: 640          # /camera/image at most this wide (JPEG)
+  jpeg_quality: 80
 
 server:
   host: 127.0.0.1           # bind address; --host overrides

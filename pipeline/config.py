@@ -98,11 +98,31 @@ class SourceConfig(_Model):
         return self
 
 
+class BaseFromCamera(_Model):
+    translation_m: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="the camera's position in "
+                                                      "the robot's base frame, metres")
+    rotation_xyzw: tuple[float, float, float, float] = Field((0.0, 0.0, 0.0, 1.0), description="the camera "
+                                                             "(optical frame)'s orientation in the base frame, "
+                                                             "a unit quaternion x, y, z, w")
+
+    @model_validator(mode="after")
+    def _unit(self) -> BaseFromCamera:
+        n = sum(q * q for q in self.rotation_xyzw) ** 0.5
+        if abs(n - 1.0) > 1e-3:
+            raise ValueError(f"rotation_xyzw must be a unit quaternion (its norm is {n:.4f})")
+        if any(abs(v) > 100 for v in self.translation_m):
+            raise ValueError("translation_m must be within 100 m")
+        return self
+
+
 class RobotConfig(_Model):
     position_m: tuple[float, float, float] = Field(
         (0.5, 0.46, 0.49),
         description="robot (hand-over point) in the camera optical frame, metres",
     )
+    base_frame_id: str = Field("base_link", min_length=1, max_length=64, description="the robot's base frame "
+                               "(Foxglove's /tf: base -> camera)")
+    base_from_camera: BaseFromCamera = BaseFromCamera()
 
     @model_validator(mode="after")
     def _bounded(self) -> RobotConfig:
@@ -380,6 +400,17 @@ class RosbridgeConfig(_Model):
     max_queue: int = Field(100, ge=1, le=10_000, description="largest queue_length a subscriber may ask for")
 
 
+class FoxgloveConfig(_Model):
+    enabled: bool = Field(False, description="a live Foxglove WebSocket server with the image, the depth-band "
+                          "cloud, skeleton, candidates, hands and face regions (needs foxglove-sdk)")
+    host: str = Field("127.0.0.1", min_length=1, max_length=255, description="address the Foxglove server "
+                      "listens on")
+    port: int = Field(8765, ge=0, le=65535, description="Foxglove server port (0: any free one)")
+    cloud_stride: int = Field(4, ge=1, le=32, description="every n-th depth-band pixel (each way) in /cloud")
+    image_width: int = Field(640, ge=64, le=4096, description="/camera/image at most this wide (JPEG)")
+    jpeg_quality: int = Field(80, ge=10, le=100, description="JPEG quality of /camera/image")
+
+
 class Config(_Model):
     """The whole running configuration."""
 
@@ -395,6 +426,7 @@ class Config(_Model):
     health: HealthConfig = HealthConfig()
     predict: PredictConfig = PredictConfig()
     rosbridge: RosbridgeConfig = RosbridgeConfig()
+    foxglove: FoxgloveConfig = FoxgloveConfig()
     server: ServerConfig = ServerConfig()
 
 

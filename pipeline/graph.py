@@ -8,6 +8,8 @@
                             └──> selector <─(joints)───┘
                                    │ poses
                                    └──> publish_hand ──published──> (lockstep: next frame)
+                                                          └──> foxglove (server / MCAP; reads
+                                                               frames, skin, joints)
     health: ticks, reads every node's statistics, drives the health state machine.
 
 The skeleton and skin branches both wait on ``frames`` and run concurrently (skin off the event
@@ -21,6 +23,7 @@ from typing import Any
 from pipeline.bus import Bus
 from pipeline.config import Config
 from pipeline.engine import Graph, MapStage, Side, Source, SourceStage, TimerStage
+from pipeline.foxglove import FoxgloveNode
 from pipeline.health import HealthMonitor
 from pipeline.messages import frame_problem
 from pipeline.publish import BranchPublisher, HandPublisher
@@ -64,6 +67,7 @@ class TrackingGraph(Graph):
     skin_node: SkinNode
     source_stage: SourceStage
     owns_source: bool
+    foxglove: FoxgloveNode
 
     def set_config(self, config: Config) -> None:
         old = self.config
@@ -85,15 +89,19 @@ class TrackingGraph(Graph):
 
 
 def build_graph(config: Config, *, source: Source | None = None, bus: Bus | None = None,
-                lockstep: bool = False) -> TrackingGraph:
-    """Wire the graph. ``source`` overrides ``config.source`` (tests, offline tracking)."""
+                lockstep: bool = False, mcap: str | None = None) -> TrackingGraph:
+    """Wire the graph. ``source`` overrides ``config.source`` (tests, offline tracking); ``mcap``:
+    also write every frame's Foxglove channels to this MCAP file (offline: the frame is done only
+    once written)."""
     bus = bus if bus is not None else Bus()
     g = TrackingGraph(config, bus, lockstep=lockstep)
     g.owns_source = source is None
     frames, joints, skin, faces = g.slot("frames"), g.slot("joints"), g.slot("skin"), g.slot("faces")
     poses, published = g.slot("poses"), g.slot("published")
+    shown = g.slot("shown") if mcap is not None else None
+    done = shown if shown is not None else published
 
-    g.source_stage = SourceStage(source or make_source(config), g, frames, done=published if lockstep else None,
+    g.source_stage = SourceStage(source or make_source(config), g, frames, done=done if lockstep else None,
                                  check=frame_problem)
     g.add(g.source_stage)
     g.add(MapStage(SkeletonNode(), g, frames, joints, threaded=False))
@@ -105,6 +113,9 @@ def build_graph(config: Config, *, source: Source | None = None, bus: Bus | None
     g.add(MapStage(HandPublisher(bus), g, poses, published, threaded=False))
     g.add(MapStage(BranchPublisher("publish_object", bus), g, skin, None, threaded=False))
     g.add(MapStage(BranchPublisher("publish_joints", bus), g, joints, None, threaded=False))
+    # Foxglove (live server when foxglove.enabled, and/or the MCAP file): after the frame's pose.
+    g.foxglove = FoxgloveNode(mcap)
+    g.add(MapStage(g.foxglove, g, published, shown, sides=[frames, skin, joints]))
     g.monitor = HealthMonitor(g, g.source_stage.name, "poses")
     g.add(TimerStage(g.monitor, g, 0.1, reads=[poses]))
     return g

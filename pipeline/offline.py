@@ -27,12 +27,13 @@ class OfflineRun:
 
 
 async def run_offline(recording: Recording, config: Config, topics: Sequence[str] = ("/hand_followed",),
-                      progress: Callable[[int, int], None] | None = None) -> OfflineRun:
-    """Run every frame of ``recording`` through the graph in lockstep; collect ``topics``."""
+                      progress: Callable[[int, int], None] | None = None, mcap: str | None = None) -> OfflineRun:
+    """Run every frame of ``recording`` through the graph in lockstep; collect ``topics``; with
+    ``mcap``, also write the Foxglove channels of every frame there."""
     bus = Bus()
     sub = bus.subscribe(frozenset(topics), maxsize=None)
     graph = build_graph(config, source=ReplaySource(recording, realtime=False, loop=False), bus=bus,
-                        lockstep=True)
+                        lockstep=True, mcap=mcap)
     n = len(recording)
     by_topic: dict[str, dict[int, dict[str, Any]]] = {t: {} for t in topics}
 
@@ -56,23 +57,25 @@ async def run_offline(recording: Recording, config: Config, topics: Sequence[str
 
 
 async def track_async(recording: Recording, config: Config,
-                      progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+                      progress: Callable[[int, int], None] | None = None,
+                      mcap: str | None = None) -> list[dict[str, Any]]:
     """One ``/hand_followed`` message per frame of ``recording``.
 
     A frame that no message came out for (a node failed on it) gets a message with state
     ``waiting`` and the reason, so the output always has exactly one line per input frame.
     """
-    run = await run_offline(recording, config, ("/hand_followed",), progress)
+    run = await run_offline(recording, config, ("/hand_followed",), progress, mcap)
     fid = config.camera.frame_id
     return [m or waiting_message(i, float(recording.stamp[i]), fid, "frame not processed (a node failed on it)")
             for i, m in enumerate(run.messages["/hand_followed"])]
 
 
 def track(path: str | Path, out: str | Path, config: Config,
-          progress: Callable[[int, int], None] | None = None) -> int:
-    """``handtrack track``: write one JSON line per frame of the recording at ``path``."""
+          progress: Callable[[int, int], None] | None = None, mcap: str | Path | None = None) -> int:
+    """``handtrack track``: write one JSON line per frame of the recording at ``path`` (and, with
+    ``mcap``, the Foxglove channels of every frame)."""
     rec = load_recording(path)
-    msgs = asyncio.run(track_async(rec, config, progress))
+    msgs = asyncio.run(track_async(rec, config, progress, None if mcap is None else str(mcap)))
     with open(out, "w", encoding="utf-8") as fh:
         for m in msgs:
             fh.write(json.dumps(m, separators=(",", ":")) + "\n")

@@ -56,11 +56,12 @@ def cmd_track(args: argparse.Namespace) -> int:
             last[0] = now
             print(f"\rtracked {done}/{total} frames", end="", file=sys.stderr, flush=True)
 
-    n = track(args.recording, args.out, cfg, progress)
+    n = track(args.recording, args.out, cfg, progress, mcap=args.mcap)
     dt = time.perf_counter() - t0
     if sys.stderr.isatty():
         print("\r", end="", file=sys.stderr)
-    print(f"handtrack: {n} frames -> {args.out} in {dt:.2f} s ({n / dt:.0f} frames/s)", file=sys.stderr)
+    also = f" and {args.mcap}" if args.mcap else ""
+    print(f"handtrack: {n} frames -> {args.out}{also} in {dt:.2f} s ({n / dt:.0f} frames/s)", file=sys.stderr)
     return 0
 
 
@@ -258,8 +259,22 @@ def cmd_record(args: argparse.Namespace) -> int:
         pass
     finally:
         source.close()
-    save_recording(Recording.from_frames(frames), args.out)
-    print(f"handtrack: recorded {len(frames)} frames from {cfg.source.kind} -> {args.out}", file=sys.stderr)
+    if not args.out and not args.mcap:
+        raise RuntimeError("record: --out FILE.npz and/or --mcap FILE.mcap is required")
+    if not frames:
+        raise RuntimeError(f"record: no usable frame came from {cfg.source.kind}")
+    rec = Recording.from_frames(frames)
+    if args.out:
+        save_recording(rec, args.out)
+    if args.mcap:
+        # The same channels as the live Foxglove server: the recorded frames through the tracker.
+        import asyncio
+
+        from pipeline.offline import run_offline
+
+        asyncio.run(run_offline(rec, cfg, mcap=args.mcap))
+    outs = " and ".join(x for x in (args.out, args.mcap) if x)
+    print(f"handtrack: recorded {len(frames)} frames from {cfg.source.kind} -> {outs}", file=sys.stderr)
     return 0
 
 
@@ -284,6 +299,8 @@ def parser() -> argparse.ArgumentParser:
     t = sub.add_parser("track", help="run the graph offline on a recording: one JSON line per frame")
     t.add_argument("recording", help=".npz recording")
     t.add_argument("--out", required=True, help="output .jsonl")
+    t.add_argument("--mcap", help="also write every frame's Foxglove channels (image, cloud, scene, tf) to "
+                   "this MCAP file")
     t.add_argument("--config", help="config file")
     t.set_defaults(fn=cmd_track)
 
@@ -342,7 +359,8 @@ def parser() -> argparse.ArgumentParser:
     c.set_defaults(fn=cmd_convert)
 
     r = sub.add_parser("record", help="record what the configured source delivers to a .npz")
-    r.add_argument("--out", required=True, help="output .npz")
+    r.add_argument("--out", help="output .npz")
+    r.add_argument("--mcap", help="also (or only) the Foxglove channels of the recorded frames, as MCAP")
     r.add_argument("--seconds", type=float, default=10.0, help="how long (Ctrl-C stops early)")
     r.add_argument("--config", help="config file (the source)")
     r.set_defaults(fn=cmd_record)

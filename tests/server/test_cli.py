@@ -70,3 +70,26 @@ def test_convert_lists_a_bags_topics_and_converts_with_a_substitute(tmp_path: Pa
     assert "using /camera/rgb/image_rect_color" in r.stderr and np.load(out)["rgb"].shape[0] == 3
     r = run("convert", str(bag))
     assert r.returncode == 2 and "--out" in r.stderr
+
+
+def test_track_and_record_write_foxglove_mcap(tmp_path: Path) -> None:
+    from mcap.reader import make_reader
+
+    rec = tmp_path / "scene.npz"
+    assert run("synth", "--frames", "6", "--out", str(rec)).returncode == 0
+    mcap = tmp_path / "track.mcap"
+    r = run("track", str(rec), "--out", str(tmp_path / "p.jsonl"), "--mcap", str(mcap))
+    assert r.returncode == 0, r.stderr
+    with open(mcap, "rb") as f:
+        topics = [c.topic for _, c, _ in make_reader(f).iter_messages()]
+    assert topics.count("/scene") == 6 and topics.count("/camera/image") == 6
+    cfg = tmp_path / "replay.yaml"
+    cfg.write_text(f"source:\n  kind: replay\n  path: {rec}\n  realtime: false\n  loop: false\n")
+    out = tmp_path / "rec.mcap"
+    r = run("record", "--mcap", str(out), "--seconds", "5", "--config", str(cfg))
+    assert r.returncode == 0, r.stderr
+    with open(out, "rb") as f:
+        topics = [c.topic for _, c, _ in make_reader(f).iter_messages()]
+    assert topics.count("/cloud") == 6 and topics.count("/tf") == 6
+    r = run("record", "--seconds", "1", "--config", str(cfg))
+    assert r.returncode == 2 and "--out" in r.stderr
