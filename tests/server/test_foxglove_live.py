@@ -26,7 +26,8 @@ def test_foxglove_server_advertises_and_streams_decodable_messages(tmp_path: Pat
         deadline = time.monotonic() + 15
         while True:
             try:
-                ws = connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"], open_timeout=2)  # type: ignore[list-item]
+                ws = connect(f"ws://127.0.0.1:{port}", open_timeout=2,
+                             subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"])  # type: ignore[list-item]
                 break
             except OSError:
                 assert time.monotonic() < deadline, "the Foxglove server did not come up"
