@@ -38,7 +38,7 @@ async def test_end_of_recording_is_waiting_with_the_reason(tmp_path: Path) -> No
 def test_camera_without_a_device_is_a_clear_error() -> None:
     with pytest.raises(CameraUnavailable, match="no OpenNI2 camera"):
         CameraSource("openni2").open()
-    with pytest.raises(CameraUnavailable, match=r"pip install 'handtrack\[realsense\]'|no RealSense camera"):
+    with pytest.raises(CameraUnavailable, match=r"pip install 'handtrack-rgbd\[realsense\]'|no RealSense camera"):
         CameraSource("realsense").open()
 
 
