@@ -7,7 +7,8 @@ output slot. A node that raises is counted, re-opened and continued; it never st
 
 ``lockstep`` mode is for offline processing: the source emits the next frame only once the
 frame before has left the graph, and a stage waits for side inputs of the same frame, so every
-frame is processed exactly once, as fast as the nodes allow, with the same nodes and wiring.
+frame is processed exactly once, as fast as the nodes allow, with the same nodes and wiring (on
+the event loop: with one frame in flight, thread hand-offs would only add their cost).
 """
 
 from __future__ import annotations
@@ -176,7 +177,10 @@ class Stage:
         """Called before (re)opening the node."""
 
     async def _call(self, fn: Callable[..., T], *args: Any) -> T:
-        if self.threaded:
+        # Live, CPU-bound nodes run off the loop so the branches overlap and the server stays
+        # responsive. In lockstep one frame is in the graph at a time and nothing else is served:
+        # the thread hand-offs would cost more than they move (measured: 0.7 ms a frame in track).
+        if self.threaded and not self.graph.lockstep:
             return await asyncio.to_thread(fn, *args)
         return fn(*args)
 
