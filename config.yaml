@@ -5,6 +5,7 @@
 
 camera:
   frame_id: camera          # frame_id of every published message
+  name: cam0                # this camera's name in Zenoh keys: handtrack/<name>/...
 
 source:
   kind: synthetic           # synthetic | replay | rosbag | camera
@@ -169,6 +170,14 @@ foxglove:                   # Foxglove: image, cloud, skeleton, candidates, hand
   cloud_stride: 4           # every n-th depth-band pixel each way in /cloud
   image_width: 640          # /camera/image at most this wide (JPEG)
   jpeg_quality: 80
+
+zenoh:                      # every topic on Zenoh (handtrack/<camera.name>/...), the WebSocket JSON
+  enabled: false
+  mode: peer                # peer | client
+  connect: []               # e.g. [tcp/127.0.0.1:7447]
+  listen: []                # e.g. [tcp/0.0.0.0:7447]
+  multicast_scouting: false # find peers by UDP multicast
+  health_period_s: 1.0
 
 server:
   host: 127.0.0.1           # bind address; --host overrides

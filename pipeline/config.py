@@ -47,6 +47,8 @@ class _Model(BaseModel):
 
 class CameraConfig(_Model):
     frame_id: str = Field("camera", min_length=1, max_length=64, description="frame_id of every message")
+    name: str = Field("cam0", min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_-]+$",
+                      description="this camera's name in Zenoh key expressions (handtrack/<name>/...)")
 
 
 class TopicsConfig(_Model):
@@ -411,6 +413,28 @@ class FoxgloveConfig(_Model):
     jpeg_quality: int = Field(80, ge=10, le=100, description="JPEG quality of /camera/image")
 
 
+class ZenohConfig(_Model):
+    enabled: bool = Field(False, description="publish every topic on Zenoh: handtrack/<camera.name>/hand_followed, "
+                          ".../object, .../skeleton_hand, .../joints/<name>, .../health (the WebSocket JSON)")
+    mode: Literal["peer", "client"] = Field("peer", description="Zenoh session mode")
+    connect: list[str] = Field(default_factory=list, max_length=32, description="endpoints to connect to, "
+                               "e.g. tcp/127.0.0.1:7447 (a router, or peers)")
+    listen: list[str] = Field(default_factory=list, max_length=32, description="endpoints to listen on, "
+                              "e.g. tcp/0.0.0.0:7447")
+    multicast_scouting: bool = Field(False, description="find peers by UDP multicast (off: only the endpoints)")
+    health_period_s: float = Field(1.0, gt=0.0, le=60.0, description="how often .../health is published")
+
+    @model_validator(mode="after")
+    def _endpoints(self) -> ZenohConfig:
+        for e in (*self.connect, *self.listen):
+            proto, sep, rest = e.partition("/")
+            if not sep or not rest or proto not in ("tcp", "udp", "tls", "quic", "ws", "unixsock-stream"):
+                raise ValueError(f"endpoint {e!r} is not <protocol>/<address>, e.g. tcp/127.0.0.1:7447")
+        if self.enabled and self.mode == "client" and not self.connect:
+            raise ValueError("mode client needs at least one connect endpoint")
+        return self
+
+
 class Config(_Model):
     """The whole running configuration."""
 
@@ -427,6 +451,7 @@ class Config(_Model):
     predict: PredictConfig = PredictConfig()
     rosbridge: RosbridgeConfig = RosbridgeConfig()
     foxglove: FoxgloveConfig = FoxgloveConfig()
+    zenoh: ZenohConfig = ZenohConfig()
     server: ServerConfig = ServerConfig()
 
 

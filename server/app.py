@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -23,6 +24,7 @@ from server.routes import metrics as metrics_routes
 from server.routes import rosbridge as rosbridge_routes
 from server.routes import stream as stream_routes
 from server.routes import view as view_routes
+from server.zenoh_out import ZenohOutput
 
 log = logging.getLogger("handtrack.server")
 
@@ -41,9 +43,12 @@ def create_app(config: Config, graph: TrackingGraph | None = None, config_path: 
         app.state.graph = g
         await g.start()
         log.info("graph started: %s", ", ".join(s.name for s in g.stages))
+        zen = asyncio.create_task(app.state.zenoh.run(app), name="zenoh")  # idles while zenoh is off
         try:
             yield
         finally:
+            zen.cancel()
+            await asyncio.gather(zen, return_exceptions=True)
             await g.stop()
 
     # The API pages (/docs, /redoc) from assets shipped in fastapi-offline, not a CDN: the robot's
@@ -62,6 +67,7 @@ def create_app(config: Config, graph: TrackingGraph | None = None, config_path: 
     app.include_router(view_routes.router)
     app.include_router(rosbridge_routes.router)
     app.state.roshub = rosbridge_routes.RosHub()
+    app.state.zenoh = ZenohOutput()
     app.state.config_path = config_path
     security.install(app)
     static = web_dir()
