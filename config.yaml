@@ -159,6 +159,9 @@ predict:                    # /ws/hand?rate=HZ: constant-velocity prediction bet
   max_horizon_s: 0.1        # never further than this after the last real estimate
   max_rate_hz: 1000         # highest rate a client may ask for
 
+output:
+  frame: camera             # camera | base: positions in the camera optical frame or the robot's base
+
 rosbridge:                  # /rosbridge: the rosbridge v2 protocol for ROS tooling
   ros_version: 1            # 1: stamp {secs, nsecs} and header.seq; 2: stamp {sec, nanosec}
   max_queue: 100            # largest queue_length a subscriber may ask for

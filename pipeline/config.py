@@ -396,6 +396,12 @@ class PredictConfig(_Model):
     max_rate_hz: float = Field(1000.0, gt=0.0, le=1000.0, description="highest /ws/hand?rate= accepted")
 
 
+class OutputConfig(_Model):
+    frame: Literal["camera", "base"] = Field("camera", description="the frame of every published position: the "
+                                             "camera optical frame (frame_id camera.frame_id) or the robot's base "
+                                             "(robot.base_frame_id, through robot.base_from_camera)")
+
+
 class RosbridgeConfig(_Model):
     ros_version: Literal[1, 2] = Field(1, description="message flavour: 1 (stamp secs/nsecs, header.seq) or 2 "
                                        "(sec/nanosec)")
@@ -449,6 +455,7 @@ class Config(_Model):
     selector: SelectorConfig = SelectorConfig()
     health: HealthConfig = HealthConfig()
     predict: PredictConfig = PredictConfig()
+    output: OutputConfig = OutputConfig()
     rosbridge: RosbridgeConfig = RosbridgeConfig()
     foxglove: FoxgloveConfig = FoxgloveConfig()
     zenoh: ZenohConfig = ZenohConfig()

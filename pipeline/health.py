@@ -11,7 +11,7 @@ import time
 from enum import StrEnum
 from typing import TYPE_CHECKING, Any
 
-from pipeline.publish import waiting_message
+from pipeline.publish import output_frame, waiting_message
 
 if TYPE_CHECKING:
     from pipeline.config import Config
@@ -110,4 +110,5 @@ class HealthMonitor:
             self._last_stale_pub = now
             pose = self.graph.slots[self._pose_slot].value
             seq = pose.seq if pose is not None else -1
-            self.graph.bus.publish("/hand_followed", waiting_message(seq, time.time(), cfg.camera.frame_id, reason))
+            fid = output_frame(cfg).frame_id
+            self.graph.bus.publish("/hand_followed", waiting_message(seq, time.time(), fid, reason))

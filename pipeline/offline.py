@@ -12,7 +12,7 @@ from typing import Any
 from pipeline.bus import Bus
 from pipeline.config import Config
 from pipeline.graph import build_graph
-from pipeline.publish import waiting_message
+from pipeline.publish import output_frame, waiting_message
 from pipeline.recording import Recording, load_recording
 from pipeline.sources.replay import ReplaySource
 
@@ -65,7 +65,7 @@ async def track_async(recording: Recording, config: Config,
     ``waiting`` and the reason, so the output always has exactly one line per input frame.
     """
     run = await run_offline(recording, config, ("/hand_followed",), progress, mcap)
-    fid = config.camera.frame_id
+    fid = output_frame(config).frame_id
     return [m or waiting_message(i, float(recording.stamp[i]), fid, "frame not processed (a node failed on it)")
             for i, m in enumerate(run.messages["/hand_followed"])]
 

@@ -9,7 +9,10 @@ frame) or null and ``covariance`` the 3x3 position covariance (m^2, row-major, 9
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from pipeline.bus import Bus
 from pipeline.config import JOINT_NAMES, Config
@@ -23,6 +26,63 @@ def position(p: Vec3 | None) -> dict[str, float] | None:
     return None if p is None else {"x": p[0], "y": p[1], "z": p[2]}
 
 
+def quat_matrix(q: tuple[float, float, float, float]) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (x, y, z, w)."""
+    x, y, z, w = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+@dataclass(frozen=True, eq=False)
+class OutputFrame:
+    """Where published positions are expressed: ``p_out = R p_camera + t`` (identity for the camera
+    frame), with covariances ``R C R^T`` and velocities ``R v``."""
+
+    frame_id: str
+    R: np.ndarray | None = None  # None: the camera frame itself
+    t: np.ndarray | None = None
+
+    def point(self, p: Vec3 | None) -> Vec3 | None:
+        if p is None or self.R is None or self.t is None:
+            return p
+        q = self.R @ np.asarray(p) + self.t
+        return (float(q[0]), float(q[1]), float(q[2]))
+
+    def vector(self, v: Vec3 | None) -> Vec3 | None:
+        if v is None or self.R is None:
+            return v
+        q = self.R @ np.asarray(v)
+        return (float(q[0]), float(q[1]), float(q[2]))
+
+    def covariance(self, c: tuple[float, ...] | None) -> tuple[float, ...] | None:
+        if c is None or self.R is None:
+            return c
+        m = self.R @ np.asarray(c).reshape(3, 3) @ self.R.T
+        return tuple(float(x) for x in m.ravel())
+
+
+_FRAMES: dict[Any, OutputFrame] = {}
+
+
+def output_frame(cfg: Config) -> OutputFrame:
+    """The configured output frame (``output.frame``), built once per configuration."""
+    key = (cfg.output.frame, cfg.camera.frame_id, cfg.robot.base_frame_id, cfg.robot.base_from_camera)
+    out = _FRAMES.get(key)
+    if out is None:
+        if cfg.output.frame == "camera":
+            out = OutputFrame(cfg.camera.frame_id)
+        else:
+            b = cfg.robot.base_from_camera
+            out = OutputFrame(cfg.robot.base_frame_id, quat_matrix(b.rotation_xyzw), np.asarray(b.translation_m))
+        if len(_FRAMES) > 16:
+            _FRAMES.clear()
+        _FRAMES[key] = out
+    return out
+
+
+
+
 def message(topic: str, seq: int, stamp_s: float, frame_id: str, pos: Vec3 | None, source: str | None,
             state: str, reason: str | None, covariance: tuple[float, ...] | None = None) -> dict[str, Any]:
     return {"topic": topic, "seq": seq, "stamp": stamp_s, "published": time.time(), "frame_id": frame_id,
@@ -32,29 +92,36 @@ def message(topic: str, seq: int, stamp_s: float, frame_id: str, pos: Vec3 | Non
 
 def waiting_message(seq: int, stamp_s: float, frame_id: str, reason: str | None) -> dict[str, Any]:
     """A ``/hand_followed`` message with no position (stalled source, a frame that failed)."""
-    return pose_message(HandPose(seq, stamp_s, None, None, "waiting", reason), frame_id)
+    return pose_message(HandPose(seq, stamp_s, None, None, "waiting", reason), OutputFrame(frame_id))
 
 
-def pose_message(pose: HandPose, frame_id: str) -> dict[str, Any]:
-    msg = message("/hand_followed", pose.seq, pose.stamp_s, frame_id, pose.position_m, pose.source,
-                  pose.state, pose.reason, pose.covariance_m2)
-    msg["velocity"] = position(pose.velocity_m_s)
+def _out(frame: OutputFrame | str) -> OutputFrame:
+    return frame if isinstance(frame, OutputFrame) else OutputFrame(frame)
+
+
+def pose_message(pose: HandPose, frame: OutputFrame | str) -> dict[str, Any]:
+    of = _out(frame)
+    msg = message("/hand_followed", pose.seq, pose.stamp_s, of.frame_id, of.point(pose.position_m), pose.source,
+                  pose.state, pose.reason, of.covariance(pose.covariance_m2))
+    msg["velocity"] = position(of.vector(pose.velocity_m_s))
     return msg
 
 
-def object_message(skin: SkinResult, frame_id: str) -> dict[str, Any]:
+def object_message(skin: SkinResult, frame: OutputFrame | str) -> dict[str, Any]:
+    of = _out(frame)
     state = "tracking" if skin.object_m is not None else "waiting"
-    msg = message("/object", skin.seq, skin.stamp_s, frame_id, skin.object_m, "skin", state, skin.reason,
-                  skin.covariance_m2)
-    msg["filtered"] = position(skin.filtered_m)
+    msg = message("/object", skin.seq, skin.stamp_s, of.frame_id, of.point(skin.object_m), "skin", state, skin.reason,
+                  of.covariance(skin.covariance_m2))
+    msg["filtered"] = position(of.point(skin.filtered_m))
     return msg
 
 
-def joint_messages(joints: Joints, frame_id: str) -> list[dict[str, Any]]:
+def joint_messages(joints: Joints, frame: OutputFrame | str) -> list[dict[str, Any]]:
+    of = _out(frame)
     out = []
     for i, topic in enumerate(JOINT_TOPICS):
         p = joints.get(i)
-        out.append(message(topic, joints.seq, joints.stamp_s, frame_id, p, "skeleton",
+        out.append(message(topic, joints.seq, joints.stamp_s, of.frame_id, of.point(p), "skeleton",
                            "tracking" if p is not None else "waiting", None if p is not None else "joint not tracked"))
     return out
 
@@ -77,13 +144,13 @@ class HandPublisher:
         pass
 
     def process(self, cfg: Config, pose: HandPose) -> HandPose:
-        fid = cfg.camera.frame_id
-        self.bus.publish("/hand_followed", pose_message(pose, fid))
+        of = output_frame(cfg)
+        self.bus.publish("/hand_followed", pose_message(pose, of))
         # The skeleton hand the selector compared with (nearest the robot, or the configured side).
         skel = pose.skeleton_m
         self.bus.publish("/skeleton_hand", message(
-            "/skeleton_hand", pose.seq, pose.stamp_s, fid, skel, "skeleton", "tracking" if skel else "waiting",
-            None if skel else "no skeleton hand"))
+            "/skeleton_hand", pose.seq, pose.stamp_s, of.frame_id, of.point(skel), "skeleton",
+            "tracking" if skel else "waiting", None if skel else "no skeleton hand"))
         return pose
 
 
@@ -103,7 +170,7 @@ class BranchPublisher:
         pass
 
     def process(self, cfg: Config, item: SkinResult | Joints) -> None:
-        fid = cfg.camera.frame_id
+        fid = output_frame(cfg)
         if isinstance(item, Joints) and not any(self.bus.wanted(t) for t in JOINT_TOPICS):
             return  # fifteen messages a frame that no reader asked for
         msgs = [object_message(item, fid)] if isinstance(item, SkinResult) else joint_messages(item, fid)

@@ -8,8 +8,9 @@ server (``/rosapi/topics``, ``topic_type``, ``topics_for_type``, ``topics_and_ra
 message definitions, ``services``, ``nodes``, ``get_time``; any other service gets a
 ``service_response`` with ``result: false`` and the reason) and ``op: "status"`` errors.
 Topics: ``/hand_followed``, ``/object`` and the 15 joints as ``geometry_msgs/PointStamped``, and
-``/tf`` as ``tf2_msgs/TFMessage`` with the frames ``hand_followed``, ``object`` and the joints
-(tf2 names, no leading slash) relative to the camera frame. ``rosbridge.ros_version`` picks ROS 1
+``/tf`` as ``tf2_msgs/TFMessage``: ``robot.base_frame_id`` -> ``camera.frame_id`` and the frames
+``hand_followed``, ``object`` and the joints (tf2 names, no leading slash) relative to the output
+frame (``output.frame``). ``rosbridge.ros_version`` picks ROS 1
 stamps (``secs``/``nsecs``, ``header.seq``) or ROS 2 (``sec``/``nanosec``).
 """
 
@@ -61,8 +62,19 @@ def point_stamped(msg: dict[str, Any], ros: int) -> dict[str, Any] | None:
             "point": {"x": p["x"], "y": p["y"], "z": p["z"]}}
 
 
-def tf_message(frame: dict[str, dict[str, Any]], ros: int) -> dict[str, Any] | None:
+def tf_message(frame: dict[str, dict[str, Any]], ros: int,
+               base: tuple[str, str, Any] | None = None) -> dict[str, Any] | None:
+    """The frame's positions as tf2 transforms; with ``base`` ((base frame, camera frame,
+    robot.base_from_camera)), the robot's base -> camera transform first."""
     transforms = []
+    if base is not None and frame:
+        parent, child, b = base
+        any_msg = next(iter(frame.values()))
+        (tx, ty, tz), (qx, qy, qz, qw) = b.translation_m, b.rotation_xyzw
+        transforms.append({
+            "header": header(any_msg["seq"], any_msg["stamp"], parent, ros), "child_frame_id": child,
+            "transform": {"translation": {"x": tx, "y": ty, "z": tz}, "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}},
+        })
     for topic, msg in frame.items():
         p = msg.get("position")
         if p is None:
@@ -73,7 +85,8 @@ def tf_message(frame: dict[str, dict[str, Any]], ros: int) -> dict[str, Any] | N
             "transform": {"translation": {"x": p["x"], "y": p["y"], "z": p["z"]},
                           "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
         })
-    return {"transforms": transforms} if transforms else None
+    return {"transforms": transforms} if transforms and any(
+        t["child_frame_id"] != (base[1] if base else None) for t in transforms) else None
 
 
 # Full message definitions, as rosapi's topics_and_raw_types gives them (ROS 1 gendeps --cat
@@ -329,7 +342,7 @@ class RosHub:
             if s is not sender:
                 s.offer(topic, text)
 
-    def on_bus(self, text: str, ros: int) -> None:
+    def on_bus(self, text: str, ros: int, base: tuple[str, str, Any] | None = None) -> None:
         msg = json.loads(text)
         topic = msg["topic"]
         if topic in POINT_TOPICS and any(topic in s.subs for s in self.sessions):
@@ -344,7 +357,7 @@ class RosHub:
         if topic in POINT_TOPICS:
             self._frame[topic] = msg
         if topic == "/hand_followed":
-            tf = tf_message(self._frame, ros)
+            tf = tf_message(self._frame, ros, base)
             self._frame = {}
             if tf is not None and any("/tf" in s.subs for s in self.sessions):
                 out = json.dumps({"op": "publish", "topic": "/tf", "msg": tf}, separators=(",", ":"))
@@ -392,6 +405,8 @@ async def _feed(app: Any) -> None:
     try:
         while True:
             text = await sub.get()
-            app.state.roshub.on_bus(text, graph.config.rosbridge.ros_version)
+            cfg = graph.config
+            app.state.roshub.on_bus(text, cfg.rosbridge.ros_version,
+                                    (cfg.robot.base_frame_id, cfg.camera.frame_id, cfg.robot.base_from_camera))
     finally:
         graph.bus.unsubscribe(sub)

@@ -178,7 +178,9 @@ def test_rosbridge_with_a_real_client_library(fast_timeout_server: ServerProcess
     assert isinstance(m["header"]["stamp"]["secs"], int)
     # tf2_msgs/TFMessage: transforms[] of geometry_msgs/TransformStamped
     frames = {t["child_frame_id"] for t in tfs[-1][1]["transforms"]}
-    assert {"hand_followed", "object", "head", "left_hand"} <= frames
+    assert {"hand_followed", "object", "head", "left_hand", "camera"} <= frames
+    base = [t for t in tfs[-1][1]["transforms"] if t["child_frame_id"] == "camera"]
+    assert base and base[0]["header"]["frame_id"] == "base_link"  # robot base -> camera, then the hands
     t0 = tfs[-1][1]["transforms"][0]
     assert set(t0) == {"header", "child_frame_id", "transform"}
     assert set(t0["transform"]) == {"translation", "rotation"} and t0["transform"]["rotation"]["w"] == 1.0
