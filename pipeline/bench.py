@@ -226,6 +226,7 @@ TARGETS = [
     ("live server CPU / floor, 1 client", lambda r: _live(r, "server_over_floor", "1"), "<=", 4.5),
     ("live server CPU per frame, 20 clients (ms)", lambda r: _live(r, "server", "20", "cpu_ms_per_frame"), "<=", 3.0),
     ("track per frame (ms)", lambda r: _live(r, "track", "ms_per_frame"), "<=", 2.5),
+    ("Zenoh publish to subscriber p99, loopback (ms)", lambda r: _live(r, "zenoh", "p99_ms"), "<=", 2.0),
     ("demo with the status page open (Hz, mean over the run)", lambda r: _live(r, "demo", "mean_hz"), ">=", 29.0),
     ("track / (main path compute x 1.5)", lambda r: _live(r, "track", "ms_per_frame")
      / (1.5 * r["summary"]["vga"]["graph"]["p50_ms"]), "<=", 1.0),
@@ -233,8 +234,9 @@ TARGETS = [
 
 
 def _live(r: dict[str, Any], *keys: str) -> float:
-    v: Any = r.get("demo") if keys[0] == "demo" else r.get("live")
-    for k in keys[1:] if keys[0] == "demo" else keys:
+    top = keys[0] in ("demo", "zenoh")
+    v: Any = r.get(keys[0]) if top else r.get("live")
+    for k in keys[1:] if top else keys:
         if not isinstance(v, dict) or k not in v:
             return float("nan")
         v = v[k]
@@ -296,6 +298,10 @@ def report(result: dict[str, Any]) -> str:
                          f"{live['floor']['p50_ms']:.2f} ms), {v['published_hz']:.1f} Hz published")
         lines.append(f"- `track` on the same recording: {tr['ms_per_frame']:.2f} ms per frame ({tr['fps']:.0f} "
                      f"frames/s, {live['track_over_floor']:.1f}x the floor)")
+    zen = result.get("zenoh")
+    if zen:
+        lines.append(f"- Zenoh, from the server's publish to a subscriber on loopback: p50 {zen['p50_ms']:.2f} ms, "
+                     f"p99 {zen['p99_ms']:.2f} ms over {zen['messages']} messages")
     demo = result.get("demo")
     if demo:
         lines.append(f"- the demo (synthetic scene, rendered live) with the status page open in Chromium: "

@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import json
 from collections import deque
+from collections.abc import Callable
 from typing import Any
 
 
@@ -64,6 +65,7 @@ class Bus:
         self.published = 0
         self._dropped_closed = 0
         self.dropped_elsewhere = 0  # drops counted by readers with queues of their own (rosbridge)
+        self._taps: list[Callable[[str, str], None]] = []
 
     def subscribe(self, topics: frozenset[str] | None = None, maxsize: int | None = 8) -> Subscription:
         sub = Subscription(topics, maxsize)
@@ -76,6 +78,15 @@ class Bus:
             self._dropped_closed += sub.dropped
         sub.close()
 
+    def add_tap(self, tap: Callable[[str, str], None]) -> None:
+        """``tap(topic, text)`` is called on every publish, synchronously: for outputs that send at
+        once (Zenoh), without a queue and a task wake-up in between."""
+        self._taps.append(tap)
+
+    def remove_tap(self, tap: Callable[[str, str], None]) -> None:
+        if tap in self._taps:
+            self._taps.remove(tap)
+
     def publish(self, topic: str, msg: dict[str, Any]) -> None:
         self._latest[topic] = msg
         self.published += 1
@@ -85,10 +96,14 @@ class Bus:
                 if text is None:
                     text = json.dumps(msg, separators=(",", ":"), allow_nan=False)
                 sub.push(text)
+        for tap in self._taps:
+            if text is None:
+                text = json.dumps(msg, separators=(",", ":"), allow_nan=False)
+            tap(topic, text)
 
     def wanted(self, topic: str) -> bool:
         """Does any reader subscribe to ``topic``? (Publishers skip building what nobody reads.)"""
-        return any(sub.wants(topic) for sub in self._subs)
+        return bool(self._taps) or any(sub.wants(topic) for sub in self._subs)
 
     def latest(self, topic: str) -> dict[str, Any] | None:
         return self._latest.get(topic)

@@ -196,6 +196,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         progress("the live path: serve replaying VGA at 30 Hz (1 and 20 clients), track, the floor")
         result["live"] = measure_live(args.frames, seconds=args.live_seconds)
+    try:
+        import zenoh  # noqa: F401
+    except ImportError:
+        progress("no eclipse-zenoh: the Zenoh latency is not measured")
+    else:
+        from server.livecost import zenoh_latency
+
+        progress("Zenoh: from the server's publish to a subscriber on loopback")
+        result["zenoh"] = zenoh_latency(args.latency_seconds)
     if not args.no_demo:
         from server.livecost import CHROMIUM, demo_rate
 

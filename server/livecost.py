@@ -142,6 +142,73 @@ def measure_live(frames: int = 90, seconds: float = 10.0, clients: tuple[int, ..
             "track_over_floor": round(track["ms_per_frame"] / floor_ms, 2)}
 
 
+def zenoh_latency(seconds: float = 10.0) -> dict[str, Any]:
+    """From the server's publish to a Zenoh subscriber on loopback: ``handtrack serve`` (synthetic
+    scene, Zenoh peer listening on a loopback port) and a client-mode subscriber in this process;
+    latency = receive time - the message's ``published`` time (same clock, same machine)."""
+    import threading
+
+    import httpx
+    import zenoh
+
+    port, zport = free_port(), free_port()
+    ep = f"tcp/127.0.0.1:{zport}"
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg_path = Path(tmp) / "config.yaml"
+        cfg_path.write_text(yaml.safe_dump({"zenoh": {"enabled": True, "mode": "peer", "listen": [ep]}}))
+        proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--config", str(cfg_path), "--port",
+                                 str(port), "--log-level", "warning"], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        try:
+            deadline = time.monotonic() + 30
+            while True:
+                try:
+                    h = httpx.get(f"http://127.0.0.1:{port}/api/health", timeout=1).json()
+                    if h["state"] == "tracking" and h["zenoh"]["state"] == "connected":
+                        break
+                except (httpx.HTTPError, ValueError, KeyError):
+                    pass
+                if time.monotonic() > deadline or proc.poll() is not None:
+                    raise RuntimeError("server did not start tracking with Zenoh")
+                time.sleep(0.2)
+            conf = zenoh.Config()
+            conf.insert_json5("mode", '"client"')
+            conf.insert_json5("connect/endpoints", json.dumps([ep]))
+            conf.insert_json5("scouting/multicast/enabled", "false")
+            lat: list[float] = []
+            lock = threading.Lock()
+
+            def on(sample: Any) -> None:
+                now = time.time()
+                msg = json.loads(sample.payload.to_bytes())
+                with lock:
+                    lat.append(now - msg["published"])
+
+            session = zenoh.open(conf)
+            try:
+                sub = session.declare_subscriber("handtrack/*/hand_followed", on)
+                time.sleep(1.0)
+                with lock:
+                    lat.clear()  # connection set-up is not latency
+                time.sleep(seconds)
+                sub.undeclare()
+            finally:
+                session.close()
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    import numpy as np
+
+    a = np.asarray(lat) * 1000.0
+    if a.size == 0:
+        raise RuntimeError("no message arrived over Zenoh")
+    return {"p50_ms": round(float(np.percentile(a, 50)), 3), "p99_ms": round(float(np.percentile(a, 99)), 3),
+            "messages": int(a.size)}
+
+
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync"]

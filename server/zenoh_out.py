@@ -4,7 +4,8 @@ with the JSON payloads of the WebSocket API (``/hand_followed`` -> ``.../hand_fo
 ``zenoh.health_period_s``). Any Zenoh client subscribes (``handtrack/*/hand_followed``); ROS 2
 reaches it through the Zenoh bridge for ROS 2 or ``rmw_zenoh``.
 
-A bus reader beside the graph, like ``/rosbridge``: the graph knows nothing of it. Off: no
+A tap on the bus (called in each publish, so a message goes out at once, with no queue or task
+wake-up in between) beside the graph: the graph knows nothing of it. Off: no
 session. An endpoint that cannot be reached: the server runs on and ``/api/health`` says so under
 ``zenoh``, retrying every ``RETRY_S``.
 """
@@ -99,9 +100,18 @@ class ZenohOutput:
                 continue
             self.state = "connected"
             log.info("Zenoh session open (%s), publishing handtrack/%s/...", zc.mode, cfg.camera.name)
-            sub = graph.bus.subscribe(None, maxsize=256)
+            cam = cfg.camera.name
+
+            def tap(topic: str, text: str, cam: str = cam) -> None:
+                # Called in the bus's publish: sent at once, no queue, no task to wake.
+                try:
+                    self._put(key_of(cam, topic), text)
+                except Exception as exc:  # a broken session must not break the publisher
+                    self.reason = f"{type(exc).__name__}: {exc}"
+
+            graph.bus.add_tap(tap)
             try:
-                await self._publish(graph, key, sub)
+                await self._publish(graph, key)
             except asyncio.CancelledError:
                 raise
             except Exception as exc:  # a session that broke: say so, start again
@@ -109,19 +119,15 @@ class ZenohOutput:
                 log.warning("Zenoh: %s", self.reason)
                 await asyncio.sleep(RETRY_S)
             finally:
-                graph.bus.unsubscribe(sub)
+                graph.bus.remove_tap(tap)
                 self._close()
 
-    async def _publish(self, graph: Any, key: Any, sub: Any) -> None:
+    async def _publish(self, graph: Any, key: Any) -> None:
+        """Health every ``health_period_s``, until the Zenoh config or the camera name changes."""
         next_health = 0.0
         while (graph.config.zenoh, graph.config.camera.name) == key:
-            try:
-                text = await asyncio.wait_for(sub.get(), 0.25)
-            except TimeoutError:
-                text = None
+            await asyncio.sleep(0.1)
             cam = graph.config.camera.name
-            if text is not None:
-                self._put(key_of(cam, json.loads(text)["topic"]), text)
             now = time.monotonic()
             if now >= next_health:
                 next_health = now + graph.config.zenoh.health_period_s

@@ -29,3 +29,17 @@ def test_message_is_serialised_once_for_all_readers() -> None:
     bus.publish("/t", {"a": 1})
     texts = [s.get_nowait() for s in subs]
     assert all(t is texts[0] for t in texts)  # the very same str object
+
+
+def test_a_tap_gets_every_message_at_once_serialised_once() -> None:
+    bus = Bus()
+    got: list[tuple[str, str]] = []
+    tap = lambda topic, text: got.append((topic, text))  # noqa: E731
+    assert not bus.wanted("/head")
+    bus.add_tap(tap)
+    assert bus.wanted("/head")  # a tap wants everything
+    bus.publish("/object", {"seq": 1, "x": 0.5})
+    assert got == [("/object", '{"seq":1,"x":0.5}')]
+    bus.remove_tap(tap)
+    bus.publish("/object", {"seq": 2})
+    assert len(got) == 1
