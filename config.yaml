@@ -34,6 +34,7 @@ robot:
   # The hand-over point of the robot, beside the camera: 0.5 m right, 0.6 m below and 0.3 m
   # ahead of it in the room, expressed in the camera frame (which looks down by 20 degrees).
   position_m: [0.5, 0.46, 0.49]
+  position_frame: camera    # camera | base: the frame position_m is given in
   base_frame_id: base_link  # the robot's base frame (Foxglove /tf: base -> camera)
   base_from_camera:         # the camera's pose in the base frame
     translation_m: [0.0, 0.0, 0.0]

@@ -100,6 +100,14 @@ class SourceConfig(_Model):
         return self
 
 
+def quat_matrix(q: tuple[float, float, float, float]) -> list[list[float]]:
+    """Rotation matrix (rows) of a unit quaternion (x, y, z, w)."""
+    x, y, z, w = q
+    return [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+
+
 class BaseFromCamera(_Model):
     translation_m: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="the camera's position in "
                                                       "the robot's base frame, metres")
@@ -122,13 +130,28 @@ class RobotConfig(_Model):
         (0.5, 0.46, 0.49),
         description="robot (hand-over point) in the camera optical frame, metres",
     )
+    position_frame: Literal["camera", "base"] = Field("camera", description="the frame position_m is given in: "
+                                                      "the camera optical frame, or the robot's base frame "
+                                                      "(through base_from_camera)")
     base_frame_id: str = Field("base_link", min_length=1, max_length=64, description="the robot's base frame "
-                               "(Foxglove's /tf: base -> camera)")
+                               "(output.frame base, /tf: base -> camera)")
     base_from_camera: BaseFromCamera = BaseFromCamera()
+
+    @property
+    def camera_position_m(self) -> tuple[float, float, float]:
+        """The robot (hand-over point) in the camera optical frame, whichever frame it was given in."""
+        if self.position_frame == "camera":
+            return self.position_m
+        b = self.base_from_camera
+        r = quat_matrix(b.rotation_xyzw)
+        d = [self.position_m[i] - b.translation_m[i] for i in range(3)]
+        # p_camera = R^T (p_base - t)
+        return (sum(r[j][0] * d[j] for j in range(3)), sum(r[j][1] * d[j] for j in range(3)),
+                sum(r[j][2] * d[j] for j in range(3)))
 
     @model_validator(mode="after")
     def _bounded(self) -> RobotConfig:
-        if any(abs(v) > 20 for v in self.position_m):
+        if any(abs(v) > 20 for v in self.camera_position_m):
             raise ValueError("robot.position_m must be within 20 m of the camera")
         return self
 

@@ -96,7 +96,7 @@ def skeleton_track(rec: Recording, cfg: Config) -> np.ndarray:
         return out
     for i in range(len(rec)):
         h = skeleton_hand(Joints(i, 0.0, rec.skeleton[i].astype(np.float64)), cfg.skeleton.hand,
-                          cfg.robot.position_m)
+                          cfg.robot.camera_position_m)
         if h is not None:
             out[i] = h
     return out
@@ -151,7 +151,7 @@ def _run_unit(name: str, seed: int, frames: int, cfg_json: dict[str, Any], selec
               resolution: str) -> tuple[dict[str, dict[str, Any]], Trace]:
     """One scenario and seed: render, then track once per selector (a process-pool job)."""
     config = Config.model_validate(cfg_json)
-    rec = synth_recording(name, frames, seed, resolution, config.source.fps, config.robot.position_m)
+    rec = synth_recording(name, frames, seed, resolution, config.source.fps, config.robot.camera_position_m)
     assert rec.hand_gt is not None
     skel = skeleton_track(rec, config)
     per_sel: dict[str, np.ndarray] = {}

@@ -39,7 +39,7 @@ def make_source(cfg: Config) -> Source:
     """The live source named by ``source.kind``."""
     sc = cfg.source
     if sc.kind == "synthetic":
-        return SyntheticSource(sc.scenario, sc.resolution, sc.seed, sc.fps, cfg.robot.position_m, process=True)
+        return SyntheticSource(sc.scenario, sc.resolution, sc.seed, sc.fps, cfg.robot.camera_position_m, process=True)
     if sc.kind == "replay":
         assert sc.path is not None
         return ReplaySource(sc.path, realtime=sc.realtime, loop=sc.loop, speed=sc.speed)

@@ -16,6 +16,7 @@ import numpy as np
 
 from pipeline.bus import Bus
 from pipeline.config import JOINT_NAMES, Config
+from pipeline.config import quat_matrix as config_quat_matrix
 from pipeline.messages import HandPose, Joints, SkinResult, Vec3
 
 JOINT_TOPICS = tuple(f"/{n}" for n in JOINT_NAMES)
@@ -28,10 +29,7 @@ def position(p: Vec3 | None) -> dict[str, float] | None:
 
 def quat_matrix(q: tuple[float, float, float, float]) -> np.ndarray:
     """Rotation matrix of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.asarray(config_quat_matrix(q))
 
 
 @dataclass(frozen=True, eq=False)

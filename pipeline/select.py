@@ -119,7 +119,7 @@ class SelectorNode:
         # The 10 cm rule compares the skin hand (this frame's, else the last one) with the skeleton hand
         # of the same arm: the other hand of a healthy skeleton is no evidence against it.
         near = skin.object_m if skin.object_m is not None else (self._last_skin[0] if self._last_skin else None)
-        skel = skeleton_hand(joints, cfg.skeleton.hand, cfg.robot.position_m, frozen, near) if fresh else None
+        skel = skeleton_hand(joints, cfg.skeleton.hand, cfg.robot.camera_position_m, frozen, near) if fresh else None
         if self._window.maxlen != sel.fusion.window:
             self._window = deque(self._window, maxlen=sel.fusion.window)
         if skin.object_m is not None:

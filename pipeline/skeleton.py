@@ -94,7 +94,7 @@ class SkeletonNode:
             self._ext = RosbridgeTf(sc.rosbridge_url, sc.tf_topic)
         with self._ext.lock:
             pos = skeleton_at(self._ext.buffer, frame.stamp_s, cfg.source.frames.camera, cfg.source.frames.joint,
-                              np.asarray(cfg.robot.position_m))
+                              np.asarray(cfg.robot.camera_position_m))
         if not self._ext.connected:
             self.waiting_reason = f"no connection to the body tracker's rosbridge at {sc.rosbridge_url}"
         return pos

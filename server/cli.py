@@ -82,7 +82,7 @@ def cmd_synth(args: argparse.Namespace) -> int:
         what = f"random episode {args.episode} (seed {args.seed}; robot.position_m [{robot}]; {drawn})"
     else:
         rec = synth_recording(args.scenario, args.frames, args.seed, args.resolution, cfg.source.fps,
-                              cfg.robot.position_m)
+                              cfg.robot.camera_position_m)
         what = f"'{args.scenario}' (seed {args.seed})"
     save_recording(rec, args.out)
     print(f"handtrack: {len(rec)} {args.resolution} frames of {what} -> {args.out} "

@@ -182,7 +182,7 @@ class SkinNode:
         is searched: the hand nearest the robot may have changed (the region would miss it)."""
         if joints is None or abs(frame.stamp_s - joints.stamp_s) > cfg.selector.skeleton_max_age_s:
             return False
-        robot = np.asarray(cfg.robot.position_m)
+        robot = np.asarray(cfg.robot.camera_position_m)
         tracked = float(np.linalg.norm(predicted - robot))
         for j in HANDS:
             h = joints.get(j)
@@ -239,7 +239,7 @@ class SkinNode:
         tracks = self.heads.current(frame.stamp_s, cfg.face.head_max_age_s)
         if not tracks:
             return None
-        robot = np.asarray(cfg.robot.position_m)
+        robot = np.asarray(cfg.robot.camera_position_m)
         return min(tracks, key=lambda t: float(np.linalg.norm(t.position_m - robot))).position_m
 
     def _search(self, cfg: Config, frame: Frame, faces: FaceBoxes | None, joints: Joints | None,
@@ -326,7 +326,7 @@ class SkinNode:
     def _decide(self, cfg: Config, frame: Frame, s: _Search, arms: Arms | None,
                 pred: tuple[np.ndarray, np.ndarray] | None) -> _Search:
         """The identity step: which candidate is the followed hand; the result with its candidates."""
-        robot = np.asarray(cfg.robot.position_m)
+        robot = np.asarray(cfg.robot.camera_position_m)
         chosen = self.identity.choose(frame.stamp_s, s.hyps, pred, robot, arms.hands if arms is not None else [],
                                       s.covered, cfg.hand, cfg.track.lost_after_s)
         cands = self._candidates(cfg, s.hyps, chosen, robot)
@@ -429,7 +429,7 @@ class SkinNode:
             pred = None if last is None or frame.stamp_s - last[1] > tc.lost_after_s else (
                 last[0], np.eye(3) * tc.measurement_noise_m**2)
         roi = None
-        robot = np.asarray(cfg.robot.position_m)
+        robot = np.asarray(cfg.robot.camera_position_m)
         if (pred is not None and tc.roi and self._since_full + 1 < tc.full_frame_every
                 and not self._skeleton_hand_nearer(cfg, frame, joints, pred[0])
                 and not self.identity.nearer_pending(frame.stamp_s, pred[0], robot, cfg.hand)):

@@ -295,7 +295,7 @@ def load_bag(path: str | Path, cfg: Config, progress: Callable[[int, int], None]
                 frames.append((t, rgb, depth[j][1]))
         if not frames:
             raise BagError(f"{p}: no colour frame has a depth frame within {PAIR_TOLERANCE_S * 1000:.0f} ms")
-    robot = np.asarray(cfg.robot.position_m)
+    robot = np.asarray(cfg.robot.camera_position_m)
     has_skeleton = any(re.search(r"_[0-9]+$", f) for f in tf.frames())
     skel = (np.stack([skeleton_at(tf, t, cfg.source.frames.camera, cfg.source.frames.joint, robot)
                       for t, _, _ in frames]).astype(np.float32) if has_skeleton else None)

@@ -67,7 +67,7 @@ def _pixels(cfg: Config, frame: Frame, skin: SkinResult | None, req: PreviewRequ
         return frame.rgb[v[sel], u[sel]]
     if not skin.heads_m:
         return "no head known in the latest frame (no /head, no head found, no detector face)"
-    robot = np.asarray(cfg.robot.position_m)
+    robot = np.asarray(cfg.robot.camera_position_m)
     head = min((np.asarray(hd) for hd in skin.heads_m), key=lambda hd: float(np.linalg.norm(hd - robot)))
     u, v, z = depth_candidates(frame.depth_mm, cfg.skin.depth.near_m, cfg.skin.depth.far_m, 1)
     return face_pixels(frame.rgb, frame.K, head, u, v, z)

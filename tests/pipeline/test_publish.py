@@ -68,3 +68,15 @@ def test_a_base_from_camera_that_is_no_rotation_is_refused() -> None:
 
     with pytest.raises(ConfigError, match="unit quaternion"):
         validate_config({"robot": {"base_from_camera": {"rotation_xyzw": [0, 0, 0, 2]}}})
+
+
+def test_the_robot_position_may_be_given_in_the_base_frame() -> None:
+    cam_cfg = Config()
+    p_cam = np.asarray(cam_cfg.robot.position_m)
+    base_cfg = apply_patch(Config(), {**BASE, "robot": {**BASE["robot"], "position_frame": "base",
+                                                        "position_m": (R_BC @ p_cam + T_BC).tolist()}})
+    assert np.allclose(base_cfg.robot.camera_position_m, p_cam)
+    rec = synth_recording("handover", 12, 2)
+    a = asyncio.run(track_async(rec, apply_patch(cam_cfg, {"output": {"frame": "base"}, "robot": BASE["robot"]})))
+    b = asyncio.run(track_async(rec, base_cfg))
+    assert [m["position"] for m in a] == [m["position"] for m in b]  # the same robot, the same choices
