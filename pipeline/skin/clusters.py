@@ -59,8 +59,10 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
                 if np.array_equal(up, parent):
                     break
                 parent = up
-    roots, labels = np.unique(parent, return_inverse=True)
-    return int(roots.size), labels
+    # Roots point at themselves; numbered in index order (as np.unique would, without its sort).
+    is_root = parent == np.arange(n)
+    number = np.cumsum(is_root) - 1
+    return int(is_root.sum()), number[parent]
 
 
 def euclidean_clusters(points: np.ndarray, voxel_m: float, tolerance_m: float, min_points: int,
