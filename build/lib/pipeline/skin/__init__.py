@@ -1,1 +1,0 @@
-"""The skin branch: depth segmentation, skin-colour thresholding, face removal, clustering."""

@@ -1,1 +1,0 @@
-"""Static files of the status page (served by the server at ``/`` and ``/static``)."""
