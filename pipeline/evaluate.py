@@ -52,7 +52,8 @@ TARGETS: dict[str, list[tuple[str, str, float]]] = {
 }
 
 
-def _positions(msgs: Sequence[dict[str, Any] | None]) -> np.ndarray:
+def positions(msgs: Sequence[dict[str, Any] | None]) -> np.ndarray:
+    """(N,3) positions of a run's messages, NaN where a frame had none."""
     out = np.full((len(msgs), 3), np.nan)
     for i, m in enumerate(msgs):
         if m is not None and m.get("position") is not None:
@@ -160,8 +161,8 @@ def _run_unit(name: str, seed: int, frames: int, cfg_json: dict[str, Any], selec
     for sel in selectors:
         cfg = apply_patch(config, {"selector": {"mode": sel}})
         run = asyncio.run(run_offline(rec, cfg, ("/hand_followed", "/object")))
-        est = _positions(run.messages["/hand_followed"])
-        skin_est = _positions(run.messages["/object"])
+        est = positions(run.messages["/hand_followed"])
+        skin_est = positions(run.messages["/object"])
         out[sel] = {"est": est, "gt": rec.hand_gt, "faces": rec.faces_gt, "skin": skin_est, "skel": skel,
                     "times": run.frame_times_s, "selected": run.selected}
         per_sel[sel] = est

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.config import Config, apply_patch
+from pipeline.evaluate import positions
 
 ON_HAND_M = 0.10
 LABEL_RADIUS_M = 0.12
@@ -86,15 +87,6 @@ def landed_on(est: np.ndarray, pts: np.ndarray, cls: np.ndarray, hand_visible: b
     return -1 if c == HAND and not hand_visible else c
 
 
-def _positions(msgs: Sequence[dict[str, Any] | None]) -> np.ndarray:
-    out = np.full((len(msgs), 3), np.nan)
-    for i, m in enumerate(msgs):
-        if m is not None and m.get("position") is not None:
-            p = m["position"]
-            out[i] = (p["x"], p["y"], p["z"])
-    return out
-
-
 def run_episode(seed: int, index: int, frames: int, config_json: dict[str, Any],
                 resolution: str = "vga") -> EpisodeScore:
     """Render, track and score one episode (picklable: runs in a worker process)."""
@@ -112,8 +104,8 @@ def run_episode(seed: int, index: int, frames: int, config_json: dict[str, Any],
     rec = Recording.from_frames([f for f, _ in rendered])
     cfg = apply_patch(config, {"robot": {"position_m": list(ep.robot_c)}})
     run = asyncio.run(run_offline(rec, cfg, ("/hand_followed", "/object")))
-    est = _positions(run.messages["/hand_followed"])
-    skin = _positions(run.messages["/object"])
+    est = positions(run.messages["/hand_followed"])
+    skin = positions(run.messages["/object"])
     assert rec.hand_gt is not None
     gt = rec.hand_gt.astype(np.float64)
     robot = np.asarray(ep.robot_c)

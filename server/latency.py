@@ -10,6 +10,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -45,9 +47,15 @@ async def _clients(url: str, n: int, seconds: float) -> list[float]:
     return lat
 
 
-def measure_latency(clients: tuple[int, ...] = (1, 50), seconds: float = 5.0,
-                    config: dict[str, Any] | None = None) -> dict[str, Any]:
-    """p50/p99 latency (ms) per client count, on the synthetic scene at 30 Hz."""
+def _tracking(health: dict[str, Any]) -> bool:
+    return bool(health["state"] == "tracking")
+
+
+@contextmanager
+def served(config: dict[str, Any] | None = None, ready: Callable[[dict[str, Any]], bool] = _tracking,
+           timeout_s: float = 30.0) -> Iterator[tuple[int, subprocess.Popen[bytes]]]:
+    """``handtrack serve`` with ``config`` (a mapping: the rest default) on a free loopback port, in
+    a subprocess, once ``ready(/api/health)`` holds; yields (port, process); stopped on exit."""
     import httpx
 
     port = free_port()
@@ -58,25 +66,32 @@ def measure_latency(clients: tuple[int, ...] = (1, 50), seconds: float = 5.0,
                                  str(port), "--log-level", "warning"], stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)
         try:
-            deadline = time.monotonic() + 30
+            deadline = time.monotonic() + timeout_s
             while True:
                 try:
-                    if httpx.get(f"http://127.0.0.1:{port}/api/health", timeout=1).json()["state"] == "tracking":
+                    if ready(httpx.get(f"http://127.0.0.1:{port}/api/health", timeout=1).json()):
                         break
-                except (httpx.HTTPError, ValueError):
+                except (httpx.HTTPError, ValueError, KeyError):
                     pass
                 if time.monotonic() > deadline or proc.poll() is not None:
                     raise RuntimeError("server did not start tracking")
                 time.sleep(0.2)
-            out: dict[str, Any] = {}
-            for n in clients:
-                lat = np.asarray(asyncio.run(_clients(f"ws://127.0.0.1:{port}/ws/hand", n, seconds))) * 1000
-                out[str(n)] = {"p50_ms": round(float(np.percentile(lat, 50)), 3),
-                               "p99_ms": round(float(np.percentile(lat, 99)), 3), "messages": int(lat.size)}
-            return out
+            yield port, proc
         finally:
             proc.terminate()
             try:
                 proc.wait(10)
             except subprocess.TimeoutExpired:
                 proc.kill()
+
+
+def measure_latency(clients: tuple[int, ...] = (1, 50), seconds: float = 5.0,
+                    config: dict[str, Any] | None = None) -> dict[str, Any]:
+    """p50/p99 latency (ms) per client count, on the synthetic scene at 30 Hz."""
+    with served(config) as (port, _):
+        out: dict[str, Any] = {}
+        for n in clients:
+            lat = np.asarray(asyncio.run(_clients(f"ws://127.0.0.1:{port}/ws/hand", n, seconds))) * 1000
+            out[str(n)] = {"p50_ms": round(float(np.percentile(lat, 50)), 3),
+                           "p99_ms": round(float(np.percentile(lat, 99)), 3), "messages": int(lat.size)}
+        return out

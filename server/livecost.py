@@ -8,17 +8,14 @@ from __future__ import annotations
 
 import asyncio
 import json
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 import psutil
-import yaml
 
-from server.latency import free_port
+from server.latency import free_port, served
 
 
 def _tree_cpu_s(proc: psutil.Process) -> float:
@@ -57,52 +54,29 @@ def live_cpu(recording: Path, clients: tuple[int, ...] = (1, 20), seconds: float
     """Per client count: CPU ms of the server tree per published frame, and the rate it published."""
     import httpx
 
-    port = free_port()
     cfg = {"source": {"kind": "replay", "path": str(recording), "loop": True, "realtime": True}, **(extra or {})}
-    with tempfile.TemporaryDirectory() as tmp:
-        cfg_path = Path(tmp) / "config.yaml"
-        cfg_path.write_text(yaml.safe_dump(cfg))
-        proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--config", str(cfg_path), "--port",
-                                 str(port), "--log-level", "warning"], stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL)
+    with served(cfg) as (port, proc):
         base = f"http://127.0.0.1:{port}"
-        try:
-            deadline = time.monotonic() + 30
-            while True:
-                try:
-                    if httpx.get(f"{base}/api/health", timeout=1).json()["state"] == "tracking":
-                        break
-                except (httpx.HTTPError, ValueError):
-                    pass
-                if time.monotonic() > deadline or proc.poll() is not None:
-                    raise RuntimeError("server did not start tracking")
-                time.sleep(0.2)
-            ps = psutil.Process(proc.pid)
-            out: dict[str, Any] = {}
-            for n in clients:
-                async def run(n: int = n) -> tuple[float, float, int, int]:
-                    task = asyncio.ensure_future(_listen(f"ws://127.0.0.1:{port}/ws/hand", n, seconds + 2.0))
-                    await asyncio.sleep(1.0)  # every client connected and receiving
-                    h0 = (await asyncio.to_thread(httpx.get, f"{base}/api/health")).json()
-                    c0, t0 = _tree_cpu_s(ps), time.monotonic()
-                    await asyncio.sleep(seconds)
-                    c1, t1 = _tree_cpu_s(ps), time.monotonic()
-                    h1 = (await asyncio.to_thread(httpx.get, f"{base}/api/health")).json()
-                    got = await task
-                    frames = h1["nodes"]["publish_hand"]["processed"] - h0["nodes"]["publish_hand"]["processed"]
-                    return c1 - c0, t1 - t0, frames, got
+        ps = psutil.Process(proc.pid)
+        out: dict[str, Any] = {}
+        for n in clients:
+            async def run(n: int = n) -> tuple[float, float, int, int]:
+                task = asyncio.ensure_future(_listen(f"ws://127.0.0.1:{port}/ws/hand", n, seconds + 2.0))
+                await asyncio.sleep(1.0)  # every client connected and receiving
+                h0 = (await asyncio.to_thread(httpx.get, f"{base}/api/health")).json()
+                c0, t0 = _tree_cpu_s(ps), time.monotonic()
+                await asyncio.sleep(seconds)
+                c1, t1 = _tree_cpu_s(ps), time.monotonic()
+                h1 = (await asyncio.to_thread(httpx.get, f"{base}/api/health")).json()
+                got = await task
+                frames = h1["nodes"]["publish_hand"]["processed"] - h0["nodes"]["publish_hand"]["processed"]
+                return c1 - c0, t1 - t0, frames, got
 
-                cpu, wall, frames, got = asyncio.run(run())
-                out[str(n)] = {"cpu_ms_per_frame": round(1000 * cpu / max(frames, 1), 3),
-                               "published_hz": round(frames / wall, 2), "cpu_pct": round(100 * cpu / wall, 1),
-                               "messages_received": got}
-            return out
-        finally:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            cpu, wall, frames, got = asyncio.run(run())
+            out[str(n)] = {"cpu_ms_per_frame": round(1000 * cpu / max(frames, 1), 3),
+                           "published_hz": round(frames / wall, 2), "cpu_pct": round(100 * cpu / wall, 1),
+                           "messages_received": got}
+        return out
 
 
 def track_cost(recording: Path) -> dict[str, Any]:
@@ -148,60 +122,35 @@ def zenoh_latency(seconds: float = 10.0) -> dict[str, Any]:
     latency = receive time - the message's ``published`` time (same clock, same machine)."""
     import threading
 
-    import httpx
+    import numpy as np
     import zenoh
 
-    port, zport = free_port(), free_port()
-    ep = f"tcp/127.0.0.1:{zport}"
-    with tempfile.TemporaryDirectory() as tmp:
-        cfg_path = Path(tmp) / "config.yaml"
-        cfg_path.write_text(yaml.safe_dump({"zenoh": {"enabled": True, "mode": "peer", "listen": [ep]}}))
-        proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--config", str(cfg_path), "--port",
-                                 str(port), "--log-level", "warning"], stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL)
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    lat: list[float] = []
+    with served({"zenoh": {"enabled": True, "mode": "peer", "listen": [ep]}},
+                ready=lambda h: h["state"] == "tracking" and h["zenoh"]["state"] == "connected"):
+        conf = zenoh.Config()
+        conf.insert_json5("mode", '"client"')
+        conf.insert_json5("connect/endpoints", json.dumps([ep]))
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        lock = threading.Lock()
+
+        def on(sample: Any) -> None:
+            now = time.time()
+            msg = json.loads(sample.payload.to_bytes())
+            with lock:
+                lat.append(now - msg["published"])
+
+        session = zenoh.open(conf)
         try:
-            deadline = time.monotonic() + 30
-            while True:
-                try:
-                    h = httpx.get(f"http://127.0.0.1:{port}/api/health", timeout=1).json()
-                    if h["state"] == "tracking" and h["zenoh"]["state"] == "connected":
-                        break
-                except (httpx.HTTPError, ValueError, KeyError):
-                    pass
-                if time.monotonic() > deadline or proc.poll() is not None:
-                    raise RuntimeError("server did not start tracking with Zenoh")
-                time.sleep(0.2)
-            conf = zenoh.Config()
-            conf.insert_json5("mode", '"client"')
-            conf.insert_json5("connect/endpoints", json.dumps([ep]))
-            conf.insert_json5("scouting/multicast/enabled", "false")
-            lat: list[float] = []
-            lock = threading.Lock()
-
-            def on(sample: Any) -> None:
-                now = time.time()
-                msg = json.loads(sample.payload.to_bytes())
-                with lock:
-                    lat.append(now - msg["published"])
-
-            session = zenoh.open(conf)
-            try:
-                sub = session.declare_subscriber("handtrack/*/hand_followed", on)
-                time.sleep(1.0)
-                with lock:
-                    lat.clear()  # connection set-up is not latency
-                time.sleep(seconds)
-                sub.undeclare()
-            finally:
-                session.close()
+            sub = session.declare_subscriber("handtrack/*/hand_followed", on)
+            time.sleep(1.0)
+            with lock:
+                lat.clear()  # connection set-up is not latency
+            time.sleep(seconds)
+            sub.undeclare()
         finally:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-    import numpy as np
-
+            session.close()
     a = np.asarray(lat) * 1000.0
     if a.size == 0:
         raise RuntimeError("no message arrived over Zenoh")
@@ -215,26 +164,13 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic
 
 
 def demo_rate(seconds: float = 60.0, chromium: str = CHROMIUM) -> dict[str, Any]:
-    """The README's first command (the synthetic scene at 30 Hz) with the status page open in
-    Chromium (Playwright): the published rate, sampled every second for ``seconds``."""
+    """The README's first command (the synthetic scene at 30 Hz, default config) with the status
+    page open in Chromium (Playwright): the published rate, sampled every second for ``seconds``."""
     import httpx
     from playwright.sync_api import sync_playwright
 
-    port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--log-level",
-                             "warning"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                if httpx.get(f"{base}/api/health", timeout=1).json()["state"] == "tracking":
-                    break
-            except (httpx.HTTPError, ValueError):
-                pass
-            if time.monotonic() > deadline or proc.poll() is not None:
-                raise RuntimeError("server did not start tracking")
-            time.sleep(0.2)
+    with served() as (port, proc):
+        base = f"http://127.0.0.1:{port}"
         ps = psutil.Process(proc.pid)
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
@@ -250,17 +186,11 @@ def demo_rate(seconds: float = 60.0, chromium: str = CHROMIUM) -> dict[str, Any]
             c1, t1 = _tree_cpu_s(ps), time.monotonic()
             h1 = httpx.get(f"{base}/api/health").json()
             browser.close()
-        frames = h1["nodes"]["publish_hand"]["processed"] - h0["nodes"]["publish_hand"]["processed"]
-        return {"seconds": round(t1 - t0, 1), "mean_hz": round(frames / (t1 - t0), 2),
-                "min_hz_1s": round(min(rates), 2) if rates else float("nan"),
-                "server_cpu_ms_per_frame": round(1000 * (c1 - c0) / max(frames, 1), 2),
-                "server_cpu_pct": round(100 * (c1 - c0) / (t1 - t0), 1)}
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+    frames = h1["nodes"]["publish_hand"]["processed"] - h0["nodes"]["publish_hand"]["processed"]
+    return {"seconds": round(t1 - t0, 1), "mean_hz": round(frames / (t1 - t0), 2),
+            "min_hz_1s": round(min(rates), 2) if rates else float("nan"),
+            "server_cpu_ms_per_frame": round(1000 * (c1 - c0) / max(frames, 1), 2),
+            "server_cpu_pct": round(100 * (c1 - c0) / (t1 - t0), 1)}
 
 
 if __name__ == "__main__":
