@@ -10,8 +10,11 @@ import copy
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
 import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from pipeline.geometry import quat_to_matrix
 
 JOINT_NAMES: tuple[str, ...] = (
     "head",
@@ -100,14 +103,6 @@ class SourceConfig(_Model):
         return self
 
 
-def quat_matrix(q: tuple[float, float, float, float]) -> list[list[float]]:
-    """Rotation matrix (rows) of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = q
-    return [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
-
-
 class BaseFromCamera(_Model):
     translation_m: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="the camera's position in "
                                                       "the robot's base frame, metres")
@@ -143,11 +138,8 @@ class RobotConfig(_Model):
         if self.position_frame == "camera":
             return self.position_m
         b = self.base_from_camera
-        r = quat_matrix(b.rotation_xyzw)
-        d = [self.position_m[i] - b.translation_m[i] for i in range(3)]
-        # p_camera = R^T (p_base - t)
-        return (sum(r[j][0] * d[j] for j in range(3)), sum(r[j][1] * d[j] for j in range(3)),
-                sum(r[j][2] * d[j] for j in range(3)))
+        p = quat_to_matrix(*b.rotation_xyzw).T @ (np.asarray(self.position_m) - np.asarray(b.translation_m))
+        return (float(p[0]), float(p[1]), float(p[2]))  # p_camera = R^T (p_base - t)
 
     @model_validator(mode="after")
     def _bounded(self) -> RobotConfig:

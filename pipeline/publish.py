@@ -16,7 +16,7 @@ import numpy as np
 
 from pipeline.bus import Bus
 from pipeline.config import JOINT_NAMES, Config
-from pipeline.config import quat_matrix as config_quat_matrix
+from pipeline.geometry import quat_to_matrix
 from pipeline.messages import HandPose, Joints, SkinResult, Vec3
 
 JOINT_TOPICS = tuple(f"/{n}" for n in JOINT_NAMES)
@@ -25,11 +25,6 @@ TOPICS = ("/hand_followed", "/object", "/skeleton_hand", *JOINT_TOPICS)
 
 def position(p: Vec3 | None) -> dict[str, float] | None:
     return None if p is None else {"x": p[0], "y": p[1], "z": p[2]}
-
-
-def quat_matrix(q: tuple[float, float, float, float]) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (x, y, z, w)."""
-    return np.asarray(config_quat_matrix(q))
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,7 +67,7 @@ def output_frame(cfg: Config) -> OutputFrame:
             out = OutputFrame(cfg.camera.frame_id)
         else:
             b = cfg.robot.base_from_camera
-            out = OutputFrame(cfg.robot.base_frame_id, quat_matrix(b.rotation_xyzw), np.asarray(b.translation_m))
+            out = OutputFrame(cfg.robot.base_frame_id, quat_to_matrix(*b.rotation_xyzw), np.asarray(b.translation_m))
         if len(_FRAMES) > 16:
             _FRAMES.clear()
         _FRAMES[key] = out

@@ -20,8 +20,9 @@ from typing import Any
 import numpy as np
 
 from pipeline.config import JOINT_NAMES, Config
+from pipeline.geometry import matrix_to_quat
 from pipeline.recording import Recording, RecordingError
-from pipeline.sources.tf import TfBuffer, matrix_to_quat, skeleton_at
+from pipeline.sources.tf import TfBuffer, skeleton_at
 
 log = logging.getLogger("handtrack.rosbag")
 

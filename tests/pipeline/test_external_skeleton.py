@@ -13,9 +13,9 @@ import numpy as np
 from websockets.asyncio.server import serve
 
 from pipeline.config import JOINT_NAMES, Config, apply_patch
+from pipeline.geometry import matrix_to_quat
 from pipeline.graph import build_graph
 from pipeline.sources.rosbag import OPTICAL_FROM_LINK
-from pipeline.sources.tf import matrix_to_quat
 from tests.conftest import free_port, until
 
 HEAD = JOINT_NAMES.index("head")

@@ -4,15 +4,15 @@ robot base's (``robot.base_from_camera``)."""
 from __future__ import annotations
 
 import asyncio
-import math
 
 import numpy as np
 import pytest
 
 from pipeline.config import Config, apply_patch
+from pipeline.geometry import matrix_to_quat, quat_to_matrix
 from pipeline.messages import HandPose
 from pipeline.offline import track_async
-from pipeline.publish import output_frame, pose_message, quat_matrix
+from pipeline.publish import output_frame, pose_message
 from pipeline.sources.synthetic import synth_recording
 
 # The camera 1.2 m above the base, 0.3 m ahead, its optical z along the base's x (a camera looking
@@ -21,17 +21,12 @@ R_BC = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 T_BC = np.array([0.3, 0.0, 1.2])
 
 
-def _quat(R: np.ndarray) -> list[float]:
-    w = math.sqrt(max(0.0, 1 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
-    return [(R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w), w]
-
-
 BASE = {"output": {"frame": "base"}, "robot": {"base_frame_id": "base_link", "base_from_camera": {
-    "translation_m": T_BC.tolist(), "rotation_xyzw": _quat(R_BC)}}}
+    "translation_m": T_BC.tolist(), "rotation_xyzw": list(matrix_to_quat(R_BC))}}}
 
 
 def test_quaternion_and_transform() -> None:
-    assert np.allclose(quat_matrix(tuple(_quat(R_BC))), R_BC)
+    assert np.allclose(quat_to_matrix(*matrix_to_quat(R_BC)), R_BC)
     of = output_frame(apply_patch(Config(), BASE))
     assert of.frame_id == "base_link"
     assert np.allclose(of.point((0.0, 0.0, 2.0)), [2.3, 0.0, 1.2])  # 2 m ahead of the camera

@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 
 from pipeline.config import Config, apply_patch
+from pipeline.geometry import matrix_to_quat, quat_to_matrix
 from pipeline.offline import track_async
 from pipeline.recording import Recording
 from pipeline.sources.rosbag import BagError, load_bag, write_bag
 from pipeline.sources.synthetic import synth_recording
-from pipeline.sources.tf import TfBuffer, matrix_to_quat, quat_to_matrix, skeleton_at
+from pipeline.sources.tf import TfBuffer, skeleton_at
 
 
 @pytest.fixture(scope="module")
