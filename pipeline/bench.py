@@ -219,24 +219,26 @@ TARGETS = [
      lambda r: r["summary"]["vga"]["with_face_detector"]["graph"]["p99_ms"], "<=", 5.0),
     ("VGA graph / floor", lambda r: r["summary"]["vga"]["graph_over_floor"], "<=", 4.0),
     ("VGA baseline / graph", lambda r: r["summary"]["vga"]["baseline_over_graph"], ">=", 10.0),
-    ("latency p99, 1 client (ms)", lambda r: r.get("latency", {}).get("1", {}).get("p99_ms", float("nan")), "<=", 10.0),
+    ("latency p99, 1 client (ms)", lambda r: _get(r, "latency", "1", "p99_ms"), "<=", 10.0),
     ("QVGA / VGA main path p50",
      lambda r: r["summary"]["qvga"]["graph"]["p50_ms"] / r["summary"]["vga"]["graph"]["p50_ms"], "<=", 0.6),
-    ("live server CPU per frame, 1 client (ms)", lambda r: _live(r, "server", "1", "cpu_ms_per_frame"), "<=", 2.0),
-    ("live server CPU / floor, 1 client", lambda r: _live(r, "server_over_floor", "1"), "<=", 4.5),
-    ("live server CPU per frame, 20 clients (ms)", lambda r: _live(r, "server", "20", "cpu_ms_per_frame"), "<=", 3.0),
-    ("track per frame (ms)", lambda r: _live(r, "track", "ms_per_frame"), "<=", 2.5),
-    ("Zenoh publish to subscriber p99, loopback (ms)", lambda r: _live(r, "zenoh", "p99_ms"), "<=", 2.0),
-    ("demo with the status page open (Hz, mean over the run)", lambda r: _live(r, "demo", "mean_hz"), ">=", 29.0),
-    ("track / (main path compute x 1.5)", lambda r: _live(r, "track", "ms_per_frame")
+    ("live server CPU per frame, 1 client (ms)", lambda r: _get(r, "live", "server", "1", "cpu_ms_per_frame"),
+     "<=", 2.0),
+    ("live server CPU / floor, 1 client", lambda r: _get(r, "live", "server_over_floor", "1"), "<=", 4.5),
+    ("live server CPU per frame, 20 clients (ms)", lambda r: _get(r, "live", "server", "20", "cpu_ms_per_frame"),
+     "<=", 3.0),
+    ("track per frame (ms)", lambda r: _get(r, "live", "track", "ms_per_frame"), "<=", 2.5),
+    ("Zenoh publish to subscriber p99, loopback (ms)", lambda r: _get(r, "zenoh", "p99_ms"), "<=", 2.0),
+    ("demo with the status page open (Hz, mean over the run)", lambda r: _get(r, "demo", "mean_hz"), ">=", 29.0),
+    ("track / (main path compute x 1.5)", lambda r: _get(r, "live", "track", "ms_per_frame")
      / (1.5 * r["summary"]["vga"]["graph"]["p50_ms"]), "<=", 1.0),
 ]
 
 
-def _live(r: dict[str, Any], *keys: str) -> float:
-    top = keys[0] in ("demo", "zenoh")
-    v: Any = r.get(keys[0]) if top else r.get("live")
-    for k in keys[1:] if top else keys:
+def _get(r: dict[str, Any], *keys: str) -> float:
+    """A figure at ``keys`` in the result, NaN when that part was not measured."""
+    v: Any = r
+    for k in keys:
         if not isinstance(v, dict) or k not in v:
             return float("nan")
         v = v[k]

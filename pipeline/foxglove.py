@@ -109,8 +109,8 @@ class FoxgloveSink:
         if ok:
             self.image.log(m.CompressedImage(timestamp=ts, frame_id=fid, data=jpg.tobytes(), format="jpeg"),
                            log_time=log_ns)
-        K = frame.K.astype(float) * np.array([[scale, 1, scale], [1, scale, scale], [1, 1, 1]])
-        K[0, 1] = K[1, 0] = K[2, 0] = K[2, 1] = 0.0
+        K = frame.K.astype(float)
+        K[:2] *= scale  # the intrinsics of the (possibly) downscaled image
         P = np.hstack([K, np.zeros((3, 1))])
         self.calibration.log(m.CameraCalibration(
             timestamp=ts, frame_id=fid, width=round(w * scale), height=round(h * scale),

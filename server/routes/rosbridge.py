@@ -64,17 +64,9 @@ def point_stamped(msg: dict[str, Any], ros: int) -> dict[str, Any] | None:
 
 def tf_message(frame: dict[str, dict[str, Any]], ros: int,
                base: tuple[str, str, Any] | None = None) -> dict[str, Any] | None:
-    """The frame's positions as tf2 transforms; with ``base`` ((base frame, camera frame,
-    robot.base_from_camera)), the robot's base -> camera transform first."""
+    """The frame's positions as tf2 transforms (None when it has none); with ``base`` ((base frame,
+    camera frame, robot.base_from_camera)), the robot's base -> camera transform first."""
     transforms = []
-    if base is not None and frame:
-        parent, child, b = base
-        any_msg = next(iter(frame.values()))
-        (tx, ty, tz), (qx, qy, qz, qw) = b.translation_m, b.rotation_xyzw
-        transforms.append({
-            "header": header(any_msg["seq"], any_msg["stamp"], parent, ros), "child_frame_id": child,
-            "transform": {"translation": {"x": tx, "y": ty, "z": tz}, "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}},
-        })
     for topic, msg in frame.items():
         p = msg.get("position")
         if p is None:
@@ -85,8 +77,17 @@ def tf_message(frame: dict[str, dict[str, Any]], ros: int,
             "transform": {"translation": {"x": p["x"], "y": p["y"], "z": p["z"]},
                           "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
         })
-    return {"transforms": transforms} if transforms and any(
-        t["child_frame_id"] != (base[1] if base else None) for t in transforms) else None
+    if not transforms:
+        return None
+    if base is not None:
+        parent, child, b = base
+        first = next(iter(frame.values()))
+        (tx, ty, tz), (qx, qy, qz, qw) = b.translation_m, b.rotation_xyzw
+        transforms.insert(0, {
+            "header": header(first["seq"], first["stamp"], parent, ros), "child_frame_id": child,
+            "transform": {"translation": {"x": tx, "y": ty, "z": tz}, "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}},
+        })
+    return {"transforms": transforms}
 
 
 # Full message definitions, as rosapi's topics_and_raw_types gives them (ROS 1 gendeps --cat
