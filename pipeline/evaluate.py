@@ -25,7 +25,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -38,6 +38,7 @@ from pipeline.sources.scenes import SCENARIOS
 from pipeline.sources.synthetic import synth_recording
 
 FACE_RADIUS_M = 0.10
+T = TypeVar("T")
 
 # (metric, "<=" or ">=", value) per scenario; every selector is held to them.
 TARGETS: dict[str, list[tuple[str, str, float]]] = {
@@ -169,6 +170,28 @@ def _run_unit(name: str, seed: int, frames: int, cfg_json: dict[str, Any], selec
     return out, Trace(name, seed, rec.stamp, rec.hand_gt.astype(np.float64), skin_est, skel, per_sel)
 
 
+def run_jobs(fn: Callable[..., T], calls: Sequence[tuple[Any, ...]], jobs: int | None,
+             done: Callable[[int, tuple[Any, ...]], None] | None = None) -> list[T]:
+    """``fn(*args)`` for each of ``calls``, in ``jobs`` spawned processes (default: the cores; one:
+    in this process), results in the order of ``calls``; ``done(count, args)`` as each finishes."""
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(calls)))
+    out: list[Any] = [None] * len(calls)
+    if jobs == 1:
+        for k, args in enumerate(calls):
+            out[k] = fn(*args)
+            if done is not None:
+                done(k + 1, args)
+        return out
+    with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+        futures = {pool.submit(fn, *args): k for k, args in enumerate(calls)}
+        for n, fut in enumerate(as_completed(futures)):
+            k = futures[fut]
+            out[k] = fut.result()
+            if done is not None:
+                done(n + 1, calls[k])
+    return out
+
+
 def evaluate(scenarios: Sequence[str], frames: int, seeds: int, config: Config,
              selectors: Sequence[str] = ("prox", "fusion"), resolution: str = "vga",
              progress: Callable[[str], None] | None = None, jobs: int | None = None) -> tuple[list[Row], list[Trace]]:
@@ -176,25 +199,17 @@ def evaluate(scenarios: Sequence[str], frames: int, seeds: int, config: Config,
     Scenario runs are independent: ``jobs`` processes (default: the cores) share them out."""
     units = [(name, seed) for name in scenarios for seed in range(seeds)]
     total = len(units)
-    jobs = max(1, min(jobs or os.cpu_count() or 1, total))
     cfg_json = config.model_dump(mode="json")
-    results: dict[tuple[str, int], tuple[dict[str, dict[str, Any]], Trace]] = {}
     if progress is not None:
         progress(f"0/{total} scenario runs")
-    if jobs == 1:
-        for k, (name, seed) in enumerate(units):
-            results[(name, seed)] = _run_unit(name, seed, frames, cfg_json, selectors, resolution)
-            if progress is not None:
-                progress(f"{k + 1}/{total} {name} seed {seed}")
-    else:
-        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-            futures = {pool.submit(_run_unit, name, seed, frames, cfg_json, selectors, resolution): (name, seed)
-                       for name, seed in units}
-            for k, fut in enumerate(as_completed(futures)):
-                name, seed = futures[fut]
-                results[(name, seed)] = fut.result()
-                if progress is not None:
-                    progress(f"{k + 1}/{total} {name} seed {seed}")
+
+    def done(k: int, args: tuple[Any, ...]) -> None:
+        if progress is not None:
+            progress(f"{k}/{total} {args[0]} seed {args[1]}")
+
+    outs = run_jobs(_run_unit, [(name, seed, frames, cfg_json, selectors, resolution) for name, seed in units],
+                    jobs, done)
+    results = dict(zip(units, outs, strict=True))
     rows, traces = [], []
     for name in scenarios:
         acc: dict[str, dict[str, list[Any]]] = {s: {"est": [], "gt": [], "faces": [], "skin": [], "skel": [],

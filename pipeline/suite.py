@@ -19,17 +19,14 @@ from __future__ import annotations
 
 import asyncio
 import math
-import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from multiprocessing import get_context
 from typing import Any
 
 import numpy as np
 
 from pipeline.config import Config, apply_patch
-from pipeline.evaluate import positions
+from pipeline.evaluate import positions, run_jobs
 
 ON_HAND_M = 0.10
 LABEL_RADIUS_M = 0.12
@@ -212,23 +209,15 @@ def run_suite(episodes: int, seed: int, frames: int, config: Config, jobs: int |
               resolution: str = "vga") -> tuple[dict[str, Any], list[EpisodeScore]]:
     """Run episodes 0..episodes-1 (or ``only``) of suite ``seed``; the report's ``random`` object."""
     indices = list(only) if only is not None else list(range(episodes))
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(indices)))
     cfg_json = config.model_dump(mode="json")
-    scores: list[EpisodeScore] = []
     if progress is not None:
         progress(f"0/{len(indices)} episodes")
-    if jobs == 1:
-        for k, i in enumerate(indices):
-            scores.append(run_episode(seed, i, frames, cfg_json, resolution))
-            if progress is not None:
-                progress(f"{k + 1}/{len(indices)} episodes")
-    else:
-        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(run_episode, seed, i, frames, cfg_json, resolution) for i in indices]
-            for k, fut in enumerate(futures):
-                scores.append(fut.result())
-                if progress is not None:
-                    progress(f"{k + 1}/{len(indices)} episodes")
+
+    def done(k: int, _: tuple[Any, ...]) -> None:
+        if progress is not None:
+            progress(f"{k}/{len(indices)} episodes")
+
+    scores = run_jobs(run_episode, [(seed, i, frames, cfg_json, resolution) for i in indices], jobs, done)
     overall = figures(scores)
     times = np.concatenate([np.asarray(s.frame_ms) for s in scores]) * 1000 if scores else np.zeros(0)
     per_episode = [episode_summary(s) for s in scores]
