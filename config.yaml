@@ -10,10 +10,13 @@ camera:
 source:
   kind: synthetic           # synthetic | replay | rosbag | camera
   scenario: handover        # synthetic scene: handover, under_car, arm_swap, elbow_as_hand, frozen_joint,
-                            # hand_near_face, skin_distractor, lighting_drift, fast_motion, hand_leaves, two_people
+                            # hand_near_face, skin_distractor, lighting_drift, fast_motion, hand_leaves, two_people;
+                            # several cameras (shared_world): arm_handover
   resolution: vga           # vga (640x480) | qvga (320x240), synthetic only
   fps: 30                   # synthetic frame rate, Hz
   seed: 0                   # synthetic scene seed: person, skin tone, clothes, distance, speed
+  shared_world: false       # synthetic: one world for several servers (camera at robot.base_from_camera,
+                            # world = base frame, scene time = wall clock): see docs/multicam/
   path: null                # replay: the .npz recording; rosbag: the bag (file, or ROS 2 directory)
   loop: true                # replay/rosbag: start again at the end (false: stop, state waiting)
   realtime: true            # replay/rosbag: at the recorded rate (false: as fast as possible)
@@ -182,6 +185,16 @@ zenoh:                      # every topic on Zenoh (handtrack/<camera.name>/...)
   listen: []                # e.g. [tcp/0.0.0.0:7447]
   multicast_scouting: false # find peers by UDP multicast
   health_period_s: 1.0
+
+fuse:                       # handtrack fuse only: several cameras' outputs -> handtrack/<name>/hand_followed
+  cameras: []               # camera names, or {name, base_from_camera} for a camera in its own frame
+  name: fused
+  max_age_s: 0.2            # a report older than this (stamp, against the newest) no longer counts: stale
+  dead_s: 2.0               # no report for this long: dead (rejoins by itself)
+  gate_m: 0.12              # farther than this from the fused track (or the others): an outlier, counted
+  track_timeout_s: 0.5      # the fused track is forgotten after this long without a position
+  sigma_m: 0.03             # standard deviation assumed for a report without covariance
+  motion_sigma_m_s: 0.5     # growth of an older report's uncertainty while predicted to the fusion time
 
 server:
   host: 127.0.0.1           # bind address; --host overrides

@@ -12,7 +12,7 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from pipeline.geometry import quat_to_matrix
 
@@ -81,11 +81,17 @@ class SourceConfig(_Model):
     kind: Literal["synthetic", "replay", "rosbag", "camera"] = Field("synthetic", description="where frames "
                                                                      "come from")
     scenario: Literal["handover", "under_car", "arm_swap", "elbow_as_hand", "frozen_joint", "hand_near_face",
-                      "skin_distractor", "lighting_drift", "fast_motion", "hand_leaves", "two_people"] = Field(
+                      "skin_distractor", "lighting_drift", "fast_motion", "hand_leaves", "two_people",
+                      "arm_handover"] = Field(
         "handover", description="synthetic scenario to render (see README, Scenarios)")
     resolution: Literal["vga", "qvga"] = Field("vga", description="synthetic frame size: 640x480 or 320x240")
     fps: float = Field(30.0, gt=0, le=1000, description="synthetic frame rate (Hz)")
     seed: int = Field(0, ge=0, le=2**31 - 1, description="synthetic scene seed (deterministic)")
+    shared_world: bool = Field(False, description="synthetic: render one world shared by several servers: "
+                               "the world frame is the robot's base frame (z up, floor at z = 0, the person "
+                               "ahead along +y), the camera stands at robot.base_from_camera and scene time is "
+                               "wall-clock time, so servers with the same scenario and seed show the same "
+                               "moment from their own cameras (stamps are the render moment)")
     path: str | None = Field(None, description="replay: the .npz recording; rosbag: the bag (file or ROS 2 "
                              "directory, .db3 or .mcap)")
     loop: bool = Field(True, description="replay/rosbag: start again at the end instead of stopping")
@@ -456,6 +462,47 @@ class ZenohConfig(_Model):
         return self
 
 
+class FuseCamera(_Model):
+    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_-]+$", description="the camera's "
+                      "camera.name (its outputs are handtrack/<name>/hand_followed)")
+    base_from_camera: BaseFromCamera | None = Field(None, description="for a camera that publishes in its "
+                                                    "own optical frame: its pose in the base frame (unneeded "
+                                                    "when it publishes with output.frame: base)")
+
+
+class FuseConfig(_Model):
+    cameras: list[FuseCamera] = Field(default_factory=list, max_length=16, description="the cameras "
+                                      "`handtrack fuse` subscribes to (a name, or {name, base_from_camera})")
+    name: str = Field("fused", min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_-]+$", description="the "
+                      "fused output's name: handtrack/<name>/hand_followed")
+    max_age_s: float = Field(0.2, gt=0.0, le=5.0, description="a camera report older than this (by its "
+                             "stamp, against the newest report) no longer contributes: stale")
+    dead_s: float = Field(2.0, gt=0.0, le=60.0, description="no report at all for this long: the camera "
+                          "is dead (it rejoins by itself when reports come again)")
+    gate_m: float = Field(0.12, gt=0.0, le=2.0, description="a camera farther than this from the fused "
+                          "track (or, with no track, from the other cameras) is an outlier, counted")
+    track_timeout_s: float = Field(0.5, gt=0.0, le=10.0, description="the fused track is forgotten after this "
+                                   "long without a fused position (then the cameras' consensus starts a new one)")
+    sigma_m: float = Field(0.03, gt=0.0, le=1.0, description="position standard deviation assumed for a "
+                           "report that carries no covariance")
+    motion_sigma_m_s: float = Field(0.5, ge=0.0, le=10.0, description="how fast an older report's "
+                                    "uncertainty grows while it is predicted to the fusion time")
+
+    @field_validator("cameras", mode="before")
+    @classmethod
+    def _names(cls, v: Any) -> Any:
+        return [{"name": c} if isinstance(c, str) else c for c in v] if isinstance(v, list) else v
+
+    @model_validator(mode="after")
+    def _unique(self) -> FuseConfig:
+        names = [c.name for c in self.cameras]
+        if len(set(names)) != len(names):
+            raise ValueError(f"camera names must be unique: {names}")
+        if self.name in names:
+            raise ValueError(f"the fused output's name {self.name!r} is also a camera's")
+        return self
+
+
 class Config(_Model):
     """The whole running configuration."""
 
@@ -474,6 +521,7 @@ class Config(_Model):
     rosbridge: RosbridgeConfig = RosbridgeConfig()
     foxglove: FoxgloveConfig = FoxgloveConfig()
     zenoh: ZenohConfig = ZenohConfig()
+    fuse: FuseConfig = FuseConfig()
     server: ServerConfig = ServerConfig()
 
 

@@ -39,7 +39,10 @@ def make_source(cfg: Config) -> Source:
     """The live source named by ``source.kind``."""
     sc = cfg.source
     if sc.kind == "synthetic":
-        return SyntheticSource(sc.scenario, sc.resolution, sc.seed, sc.fps, cfg.robot.camera_position_m, process=True)
+        b = cfg.robot.base_from_camera
+        view = (b.translation_m, b.rotation_xyzw) if sc.shared_world else None
+        return SyntheticSource(sc.scenario, sc.resolution, sc.seed, sc.fps, cfg.robot.camera_position_m, process=True,
+                               view=view, wall_clock=sc.shared_world)
     if sc.kind == "replay":
         assert sc.path is not None
         return ReplaySource(sc.path, realtime=sc.realtime, loop=sc.loop, speed=sc.speed)

@@ -15,6 +15,7 @@ from fastapi.staticfiles import StaticFiles
 from fastapi_offline import FastAPIOffline
 
 from pipeline.config import Config
+from pipeline.fusegraph import FuseGraph
 from pipeline.graph import TrackingGraph, build_graph
 from server import security
 from server.routes import calibration as calibration_routes
@@ -33,13 +34,15 @@ def web_dir() -> Path:
     return Path(str(resources.files("web")))
 
 
-def create_app(config: Config, graph: TrackingGraph | None = None, config_path: Path | None = None) -> FastAPI:
-    """Build the app. The graph is built from ``config`` unless given; it runs with the app.
+def create_app(config: Config, graph: TrackingGraph | FuseGraph | None = None,
+               config_path: Path | None = None) -> FastAPI:
+    """Build the app. The graph is built from ``config`` unless given (``handtrack fuse`` gives
+    its fusion graph: the same API over its output); it runs with the app.
     ``config_path`` is where ``PATCH /api/config?persist=true`` writes."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        g: TrackingGraph = graph if graph is not None else build_graph(config)
+        g: TrackingGraph | FuseGraph = graph if graph is not None else build_graph(config)
         app.state.graph = g
         await g.start()
         log.info("graph started: %s", ", ".join(s.name for s in g.stages))

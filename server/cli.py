@@ -1,4 +1,4 @@
-"""``handtrack``: serve | track | synth | eval | bench | convert | record."""
+"""``handtrack``: serve | fuse | track | synth | eval | skin | bench | convert | record."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ import logging
 import sys
 import time
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 from pipeline.config import Config, ConfigError, load_config
 from pipeline.recording import RecordingError
-from pipeline.sources.scenes import SCENARIOS
+from pipeline.sources.scenes import ALL_SCENARIOS, SCENARIOS
 
 
 def _load(path: str | None) -> Config:
@@ -21,8 +21,6 @@ def _load(path: str | None) -> Config:
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
-    import uvicorn
-
     from server.app import create_app
 
     cfg = _load(args.config)
@@ -36,11 +34,36 @@ def cmd_serve(args: argparse.Namespace) -> int:
     shown = f"[{host}]" if ":" in host else host
     print(f"handtrack: status page http://{shown}:{port}/  API docs http://{shown}:{port}/docs  "
           f"(source: {cfg.source.kind})", flush=True)
+    return _run(app, cfg, host, port, args.log_level)
+
+
+def _run(app: Any, cfg: Config, host: str, port: int, log_level: str) -> int:
+    import uvicorn
+
     # The WebSocket ping catches clients that stopped reading: no pong within the timeout, closed.
-    uvicorn.run(app, host=host, port=port, log_level=args.log_level, ws="websockets-sansio",
+    uvicorn.run(app, host=host, port=port, log_level=log_level, ws="websockets-sansio",
                 ws_ping_interval=cfg.server.client_timeout_s, ws_ping_timeout=cfg.server.client_timeout_s,
                 ws_max_size=cfg.server.max_body_bytes, h11_max_incomplete_event_size=cfg.server.max_body_bytes)
     return 0
+
+
+def cmd_fuse(args: argparse.Namespace) -> int:
+    from pipeline.config import apply_patch
+    from pipeline.fusegraph import build_fuse_graph
+    from server.app import create_app
+
+    cfg = _load(args.config)
+    if not cfg.fuse.cameras:
+        raise ConfigError([{"loc": "fuse.cameras", "msg": "list the cameras to fuse (their camera.name)"}])
+    # The fusion reads and writes Zenoh; its outputs are handtrack/<fuse.name>/...
+    cfg = apply_patch(cfg, {"zenoh": {"enabled": True}, "camera": {"name": cfg.fuse.name}})
+    host = args.host or cfg.server.host
+    port = cfg.server.port if args.port is None else args.port
+    app = create_app(cfg, build_fuse_graph(cfg), config_path=Path(args.config) if args.config else None)
+    shown = f"[{host}]" if ":" in host else host
+    print(f"handtrack: fusing {', '.join(c.name for c in cfg.fuse.cameras)} -> handtrack/{cfg.fuse.name}/"
+          f"hand_followed; API http://{shown}:{port}/api/health", flush=True)
+    return _run(app, cfg, host, port, args.log_level)
 
 
 def cmd_track(args: argparse.Namespace) -> int:
@@ -305,6 +328,14 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--log-level", default="info", choices=["debug", "info", "warning", "error"])
     s.set_defaults(fn=cmd_serve)
 
+    f = sub.add_parser("fuse", help="fuse several cameras' outputs over Zenoh into handtrack/<fuse.name>/"
+                       "hand_followed (same WebSocket, REST and rosbridge API as serve)")
+    f.add_argument("--config", help="config file (fuse.cameras, zenoh.*, robot.base_frame_id)")
+    f.add_argument("--host", default=None, help="bind address (default: server.host)")
+    f.add_argument("--port", type=int, default=None, help="port (default: server.port)")
+    f.add_argument("--log-level", default="info", choices=["debug", "info", "warning", "error"])
+    f.set_defaults(fn=cmd_fuse)
+
     t = sub.add_parser("track", help="run the graph offline on a recording: one JSON line per frame")
     t.add_argument("recording", help=".npz recording")
     t.add_argument("--out", required=True, help="output .jsonl")
@@ -314,7 +345,7 @@ def parser() -> argparse.ArgumentParser:
     t.set_defaults(fn=cmd_track)
 
     y = sub.add_parser("synth", help="write a synthetic recording with ground truth")
-    y.add_argument("--scenario", default="handover", choices=list(SCENARIOS))
+    y.add_argument("--scenario", default="handover", choices=list(ALL_SCENARIOS))
     y.add_argument("--episode", type=int, default=None, help="a random-suite episode instead (with --seed)")
     y.add_argument("--frames", type=_positive, default=150)
     y.add_argument("--seed", type=int, default=0)

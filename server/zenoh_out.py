@@ -19,6 +19,7 @@ import logging
 import time
 from typing import Any
 
+from pipeline import zenohsession
 from pipeline.publish import JOINT_TOPICS
 
 log = logging.getLogger("handtrack.zenoh")
@@ -29,17 +30,6 @@ RETRY_S = 2.0
 def key_of(camera: str, topic: str) -> str:
     name = topic.lstrip("/")
     return f"handtrack/{camera}/joints/{name}" if topic in JOINT_TOPICS else f"handtrack/{camera}/{name}"
-
-
-def _zenoh_config(zc: Any) -> Any:
-    import zenoh
-
-    c = zenoh.Config()
-    c.insert_json5("mode", json.dumps(zc.mode))
-    c.insert_json5("connect/endpoints", json.dumps(list(zc.connect)))
-    c.insert_json5("listen/endpoints", json.dumps(list(zc.listen)))
-    c.insert_json5("scouting/multicast/enabled", json.dumps(zc.multicast_scouting))
-    return c
 
 
 class ZenohOutput:
@@ -62,7 +52,7 @@ class ZenohOutput:
         self._pubs = {}
         if self.session is not None:
             try:
-                self.session.close()
+                zenohsession.release(self.session)
             except Exception:
                 log.exception("closing the Zenoh session")
             self.session = None
@@ -86,9 +76,7 @@ class ZenohOutput:
             key = (zc, cfg.camera.name)
             self.state, self.reason = "connecting", None
             try:
-                import zenoh
-
-                self.session = await asyncio.to_thread(zenoh.open, _zenoh_config(zc))
+                self.session = await asyncio.to_thread(zenohsession.acquire, zc)
             except ImportError:
                 self.state, self.reason = "unreachable", "the eclipse-zenoh package is not installed"
                 await asyncio.sleep(RETRY_S)

@@ -49,6 +49,16 @@ def camera_pose(tilt_deg: float = CAMERA_TILT_DEG, height_m: float = CAMERA_HEIG
     return np.stack([x_c, y_c, z_c], axis=1), np.array([0.0, 0.0, height_m])
 
 
+def look_at(centre: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Rotation (camera optical -> world, z up) of a level camera at ``centre`` looking at ``target``:
+    optical z towards the target, x to the right (horizontal), y down."""
+    z = np.asarray(target, float) - np.asarray(centre, float)
+    z /= np.linalg.norm(z)
+    x = np.cross(z, np.array([0.0, 0.0, 1.0]))
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
 def frame_along(axis: np.ndarray, hint: np.ndarray | None = None) -> np.ndarray:
     """A rotation whose third column is ``axis`` (unit) and whose first is near ``hint``."""
     z = axis / np.linalg.norm(axis)
@@ -138,10 +148,16 @@ class Renderer:
 
     N_NOISE = 4
 
-    def __init__(self, resolution: str, seed: int, room: Room | None = None):
+    def __init__(self, resolution: str, seed: int, room: Room | None = None,
+                 pose: tuple[np.ndarray, np.ndarray] | None = None):
+        """``pose``: (rotation camera optical -> world, camera centre) instead of the room's camera
+        (several cameras on one scene)."""
         self.room = room = room or Room()
         self.K, self.width, self.height = intrinsics(resolution)
-        self.R_wc, self.C = camera_pose(room.camera_tilt_deg, room.camera_height_m, room.camera_roll_deg)
+        if pose is None:
+            self.R_wc, self.C = camera_pose(room.camera_tilt_deg, room.camera_height_m, room.camera_roll_deg)
+        else:
+            self.R_wc, self.C = np.asarray(pose[0], float), np.asarray(pose[1], float)
         light = np.asarray(room.light_dir, dtype=float)
         self._light = light / np.linalg.norm(light)
         u, v = np.meshgrid(np.arange(self.width, dtype=np.float64), np.arange(self.height, dtype=np.float64))

@@ -20,9 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.config import JOINT_NAMES
+from pipeline.geometry import quat_to_matrix
 from pipeline.messages import Frame
 from pipeline.sources.faces import face_bank, face_texture
-from pipeline.sources.render import Prim, Renderer, Texture, box, ellipsoid, frame_along, limb
+from pipeline.sources.render import CAMERA_HEIGHT_M, Prim, Renderer, Texture, box, ellipsoid, frame_along, limb
 
 J = {name: i for i, name in enumerate(JOINT_NAMES)}
 ARM = {side: [J[f"{side}_shoulder"], J[f"{side}_elbow"], J[f"{side}_hand"]] for side in ("left", "right")}
@@ -38,6 +39,10 @@ HAIR = np.array([[45, 32, 25], [25, 20, 18], [90, 60, 35], [60, 55, 50]], dtype=
 
 SCENARIOS = ("handover", "under_car", "arm_swap", "elbow_as_hand", "frozen_joint", "hand_near_face",
              "skin_distractor", "lighting_drift", "fast_motion", "hand_leaves", "two_people")
+# Scenes for several cameras on one world (``source.shared_world``): scored by ``handtrack eval
+# --multicam`` against the union of the cameras' views, not in the single-camera table.
+MULTI_CAMERA_SCENARIOS = ("arm_handover",)
+ALL_SCENARIOS = SCENARIOS + MULTI_CAMERA_SCENARIOS
 
 
 def smoothstep(x: float) -> float:
@@ -217,6 +222,7 @@ class Scenario:
 
     name = "handover"
     distance_range_m = (0.9, 2.6)
+    tracker_needs_sight = False  # the body tracker loses a hand this camera cannot see
 
     def __init__(self, rng: np.random.Generator, renderer: Renderer, robot_w: np.ndarray):
         self.rng = rng
@@ -516,12 +522,66 @@ class TwoPeople(Scenario):
         return [self._other_joints(t)[J["head"]]]
 
 
+ARM_GREY = np.array([172.0, 174.0, 180.0])
+GRIPPER_GREY = np.array([55.0, 56.0, 62.0])
+# The camera the arm hides the hand from: the default camera (world x = y = 0, CAMERA_HEIGHT_M up).
+PRIMARY_EYE_W = np.array([0.0, 0.0, CAMERA_HEIGHT_M])
+
+
+class ArmHandover(Scenario):
+    """The robot's own arm at the hand-over: a grey pedestal and two links from beyond the
+    hand-over point (``robot.position_m``), and a dark gripper that follows the person's reach
+    and ends 10 cm in front of the palm on the line of sight of the primary camera (the default
+    camera pose): in the last part of its approach it hides the hand from that camera, never
+    from one beside the person. The body tracker of a camera loses a hand it cannot see (as a
+    depth-based tracker does), so a single camera has nothing there; several cameras fuse.
+    """
+
+    name = "arm_handover"
+    distance_range_m = (1.2, 1.8)
+    tracker_needs_sight = True
+
+    def __init__(self, rng: np.random.Generator, renderer: Renderer, robot_w: np.ndarray):
+        super().__init__(rng, renderer, robot_w)
+        away = robot_w - np.array([self.lateral_m, self.distance_m, robot_w[2]])
+        away[2] = 0.0
+        away /= np.linalg.norm(away)
+        self.shoulder_w = robot_w + 0.32 * away + np.array([0.0, 0.0, 0.08])
+        self.park_w = self.shoulder_w + np.array([0.0, 0.0, 0.22]) + 0.12 * away
+        self.lag_s = float(rng.uniform(0.15, 0.35))  # the robot follows the person's reach
+
+    def gripper(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Gripper centre and approach direction (unit, gripper -> palm) at ``t``."""
+        palm = self.joints(t)[J["left_hand"]]
+        to_eye = PRIMARY_EYE_W - palm
+        target = palm + 0.10 * to_eye / np.linalg.norm(to_eye)
+        s = self.reach_phase(max(t - self.lag_s, 0.0))
+        g = self.park_w + s * (target - self.park_w)
+        d = palm - g
+        n = float(np.linalg.norm(d))
+        return g, (d / n if n > 1e-6 else np.array([0.0, 1.0, 0.0]))
+
+    def extras(self, t: float) -> list[Prim]:
+        g, d = self.gripper(t)
+        sh = self.shoulder_w
+        wrist = g - 0.09 * d
+        elbow, wrist = two_link_elbow(sh, wrist, 0.42, 0.42, np.array([0.0, 0.0, 1.0]))
+        rot = frame_along(d, np.array([0.0, 0.0, 1.0]))
+        return [
+            limb(np.array([sh[0], sh[1], 0.0]), sh, 0.08, ARM_GREY * 0.9, "robot"),
+            limb(sh, elbow, 0.055, ARM_GREY, "robot"),
+            limb(elbow, wrist, 0.045, ARM_GREY, "robot"),
+            box(g, np.array([0.07, 0.085, 0.04]), GRIPPER_GREY, "robot", rot=rot),
+        ]
+
+
 SCENARIO_CLASSES: dict[str, type[Scenario]] = {
     "handover": Scenario, "under_car": UnderCar, "arm_swap": ArmSwap, "elbow_as_hand": ElbowAsHand,
     "frozen_joint": FrozenJoint, "hand_near_face": HandNearFace, "skin_distractor": SkinDistractor,
     "lighting_drift": LightingDrift, "fast_motion": FastMotion, "hand_leaves": HandLeaves, "two_people": TwoPeople,
+    "arm_handover": ArmHandover,
 }
-assert tuple(SCENARIO_CLASSES) == SCENARIOS
+assert tuple(SCENARIO_CLASSES) == ALL_SCENARIOS
 
 
 class SyntheticScene:
@@ -533,13 +593,18 @@ class SyntheticScene:
     """
 
     def __init__(self, scenario: str = "handover", resolution: str = "vga", seed: int = 0, fps: float = 30.0,
-                 robot_c: tuple[float, float, float] = (0.5, 0.46, 0.49)):
+                 robot_c: tuple[float, float, float] = (0.5, 0.46, 0.49),
+                 view: tuple[tuple[float, float, float], tuple[float, float, float, float]] | None = None):
+        """``view``: the camera's pose in the world (translation, quaternion x, y, z, w), i.e.
+        ``robot.base_from_camera`` when the world is the robot's base frame: cameras with the same
+        scenario and seed render one world (``robot_c`` is then each camera's view of one point)."""
         if scenario not in SCENARIO_CLASSES:
-            raise ValueError(f"unknown scenario {scenario!r}; one of {', '.join(SCENARIOS)}")
+            raise ValueError(f"unknown scenario {scenario!r}; one of {', '.join(ALL_SCENARIOS)}")
         self.name = scenario
         self.seed = seed
         self.fps = fps
-        self.renderer = Renderer(resolution, seed)
+        pose = None if view is None else (quat_to_matrix(*view[1]), np.asarray(view[0], float))
+        self.renderer = Renderer(resolution, seed, pose=pose)
         self.K = self.renderer.K
         self.robot_w = self.renderer.to_world(np.asarray(robot_c, dtype=float))
         self.robot_c = np.asarray(robot_c, dtype=float)
@@ -572,6 +637,7 @@ class SyntheticScene:
         joints_c = self.renderer.to_camera(jt_w)
         visible = res.counts
         seen = {p.tag: int(visible[i]) for i, p in enumerate(prims) if p.tag}
+        self.seen = seen  # visible pixels per tag of the last frame (multi-camera ground truth)
         hands = [joints_c[J[f"{side}_hand"]] for side in ("left", "right")
                  if seen.get(f"hand:0:{side}", 0) >= self._min_px]
         hand_gt = (min(hands, key=lambda h: float(np.linalg.norm(h - self.robot_c))) if hands
@@ -580,6 +646,10 @@ class SyntheticScene:
         heads = [joints_c[J["head"]]] + [self.renderer.to_camera(h) for h in self.scenario.other_heads(t)]
         rng = np.random.default_rng([self.seed, index, zlib.crc32(self.name.encode())])
         skeleton = self.scenario.tracker(t, joints_c, rng).astype(np.float32)
+        if self.scenario.tracker_needs_sight:
+            for side in ("left", "right"):
+                if seen.get(f"hand:0:{side}", 0) < self._min_px:
+                    skeleton[J[f"{side}_hand"]] = np.nan
         return Frame(
             seq=index,
             stamp_s=t if stamp_s is None else stamp_s,

@@ -8,7 +8,7 @@ from collections.abc import Callable
 
 from pipeline.messages import Frame
 from pipeline.recording import Recording
-from pipeline.sources.scenes import SCENARIOS, SyntheticScene
+from pipeline.sources.scenes import ALL_SCENARIOS, SCENARIOS, SyntheticScene
 from pipeline.sources.worker import RenderWorker
 
 __all__ = ["SCENARIOS", "SyntheticScene", "SyntheticSource", "synth_recording"]
@@ -25,12 +25,20 @@ class SyntheticSource:
     name = "capture"
 
     def __init__(self, scenario: str = "handover", resolution: str = "vga", seed: int = 0, fps: float = 30.0,
-                 robot_c: tuple[float, float, float] = (0.5, 0.46, 0.49), process: bool = False):
-        if scenario not in SCENARIOS:
+                 robot_c: tuple[float, float, float] = (0.5, 0.46, 0.49), process: bool = False,
+                 view: tuple[tuple[float, float, float], tuple[float, float, float, float]] | None = None,
+                 wall_clock: bool = False):
+        """``view`` and ``wall_clock``: one world shared by several servers (``source.shared_world``):
+        the camera at ``view`` in it, frame i taken at Unix time i / fps and stamped so (needs
+        ``process``)."""
+        if scenario not in ALL_SCENARIOS:
             raise ValueError(f"unknown scenario {scenario!r}")
-        self._args = (scenario, resolution, seed, fps, robot_c)
+        if wall_clock and not process:
+            raise ValueError("a wall-clock synthetic source renders in a worker process (process=True)")
+        self._args = (scenario, resolution, seed, fps, robot_c, view)
         self.fps = fps
         self.process = process
+        self.wall_clock = wall_clock
         self.scene: SyntheticScene | None = None
         self._worker: RenderWorker | None = None
         self._index = 0
@@ -38,7 +46,7 @@ class SyntheticSource:
     def open(self) -> None:
         if self.process:
             if self._worker is None:
-                self._worker = RenderWorker(self._args)
+                self._worker = RenderWorker(self._args, self.wall_clock)
         elif self.scene is None:
             self.scene = SyntheticScene(*self._args)
 
@@ -49,7 +57,7 @@ class SyntheticSource:
             self._worker = None
 
     def period_s(self) -> float | None:
-        return 1.0 / self.fps
+        return None if self.wall_clock else 1.0 / self.fps  # wall clock: the worker keeps the time
 
     def read(self) -> Frame:
         if self._worker is not None:
@@ -58,17 +66,22 @@ class SyntheticSource:
             assert self.scene is not None, "open() first"
             frame = self.scene.render(self._index)
         self._index += 1
+        if self.wall_clock:
+            return frame  # stamped with the moment it shows, the same in every server of the world
         # Stamped on delivery, like a camera frame at the moment it reaches the host.
         return dataclasses.replace(frame, stamp_s=time.time())
 
 
 def synth_recording(scenario: str = "handover", frames: int = 150, seed: int = 0, resolution: str = "vga",
                     fps: float = 30.0, robot_c: tuple[float, float, float] = (0.5, 0.46, 0.49),
-                    progress: Callable[[int, int], None] | None = None) -> Recording:
-    """Render ``frames`` frames of a scenario into a ``Recording`` (stamps from 0 at ``fps``)."""
+                    progress: Callable[[int, int], None] | None = None,
+                    view: tuple[tuple[float, float, float], tuple[float, float, float, float]] | None = None
+                    ) -> Recording:
+    """Render ``frames`` frames of a scenario into a ``Recording`` (stamps from 0 at ``fps``);
+    ``view``: from this camera pose in a world shared with other cameras (see ``SyntheticScene``)."""
     if frames < 1:
         raise ValueError("frames must be at least 1")
-    scene = SyntheticScene(scenario, resolution, seed, fps, robot_c)
+    scene = SyntheticScene(scenario, resolution, seed, fps, robot_c, view)
     out = []
     for i in range(frames):
         out.append(scene.render(i))

@@ -99,6 +99,8 @@ async def calibration_preview(req: PreviewRequest, request: Request) -> dict[str
     if not can_write(request):
         return unauthorized()
     graph = request.app.state.graph
+    if "frames" not in graph.slots:
+        return _error("this server has no camera image (handtrack fuse)")
     frame = graph.slots["frames"].value
     if frame is None:
         return _error("no frame yet")

@@ -100,6 +100,9 @@ async def ws_view(ws: WebSocket, fps: float = 5.0, width: int = 320) -> None:
         return
     await ws.accept()
     graph = ws.app.state.graph
+    if "frames" not in graph.slots:  # handtrack fuse: no camera image here
+        await ws.close(code=1008, reason="this server has no camera image (handtrack fuse)")
+        return
     period = 1.0 / min(max(fps, 0.5), 15.0)
     width = min(max(width, 80), 1280)
 
