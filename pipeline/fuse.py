@@ -67,8 +67,10 @@ def report_from_message(camera: str, msg: dict[str, Any], received_s: float, cfg
     """A camera's ``/hand_followed`` JSON message -> a base-frame report. A message in a frame that
     is neither the base frame nor transformable (no ``base_from_camera`` for this camera) becomes a
     report without position, with the reason."""
-    stamp = float(msg.get("stamp", math.nan))
-    seq = int(msg.get("seq", -1))
+    raw = msg.get("stamp")
+    stamp = float(raw) if isinstance(raw, (int, float)) and not isinstance(raw, bool) else math.nan
+    raw_seq = msg.get("seq")
+    seq = raw_seq if isinstance(raw_seq, int) else -1
     pos, vel = _vec(msg.get("position")), _vec(msg.get("velocity"))
     cov_list = msg.get("covariance")
     cov = None

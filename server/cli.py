@@ -137,10 +137,36 @@ class Progress:
             print(file=self.stream)
 
 
+def _multicam(args: argparse.Namespace, cfg: Config) -> int:
+    import json
+
+    from pipeline.multicam import markdown, run_multicam
+
+    paths = [p.strip() for p in args.multicam.split(",") if p.strip()]
+    bar = Progress(len(paths) * args.seeds)
+    try:
+        res = run_multicam(paths, args.frames or 150, args.seeds, cfg, jobs=args.jobs, progress=bar)
+    except (ValueError, ConfigError) as exc:
+        bar.close()
+        print(f"handtrack: error: {exc}", file=sys.stderr)
+        return 2
+    bar.close()
+    print(markdown(res))
+    if args.report:
+        out = Path(args.report)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "multicam.json").write_text(json.dumps(res, indent=2) + "\n")
+        (out / "multicam.md").write_text(markdown(res) + "\n")
+        print(f"\nreport: {out}/multicam.md and multicam.json", file=sys.stderr)
+    return 0
+
+
 def cmd_eval(args: argparse.Namespace) -> int:
     from pipeline.evaluate import run_eval, table
 
     cfg = _load(args.config)
+    if args.multicam:
+        return _multicam(args, cfg)
     scenarios = args.scenarios or ("none" if args.random else "all")
     n = 0 if scenarios == "none" else len(SCENARIOS) if scenarios == "all" else len(
         [s for s in scenarios.split(",") if s.strip()])
@@ -365,6 +391,10 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--seed", type=int, default=0, help="seed of the random suite")
     e.add_argument("--episodes", default=None, help="only these random episodes (comma-separated indices)")
     e.add_argument("--jobs", type=_positive, default=None, help="worker processes (default: cores)")
+    e.add_argument("--multicam", nargs="?", const="docs/multicam/cam0.yaml,docs/multicam/cam1.yaml", default=None,
+                   metavar="CONFIGS", help="instead: several cameras on one shared world (comma-separated camera "
+                   "configs; default the two-camera example), each alone and fused (fuse.* from --config); "
+                   "--frames per seed (150), --seeds")
     e.add_argument("--config", help="config file")
     e.add_argument("--report", help="directory for report.json, report.md and the plots")
     e.set_defaults(fn=cmd_eval)

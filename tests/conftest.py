@@ -59,23 +59,25 @@ async def until(pred: Any, timeout_s: float = 5.0) -> None:
 class ServerProcess:
     """``handtrack serve`` in a subprocess, as a user runs it."""
 
-    def __init__(self, tmp: Path, overrides: dict[str, Any] | None = None):
+    def __init__(self, tmp: Path, overrides: dict[str, Any] | None = None, command: str = "serve",
+                 name: str = "server"):
+        self.command = command
         self.port = free_port()
         self.base = f"http://127.0.0.1:{self.port}"
         self.ws_base = f"ws://127.0.0.1:{self.port}"
         data = yaml.safe_load((ROOT / "config.yaml").read_text())
         for key, value in (overrides or {}).items():
             data.setdefault(key, {}).update(value)
-        self.config_path = tmp / "config.yaml"
+        self.config_path = tmp / ("config.yaml" if name == "server" else f"{name}.yaml")
         self.config_path.write_text(yaml.safe_dump(data))
-        self.log_path = tmp / "server.log"
+        self.log_path = tmp / f"{name}.log"
         self.proc: subprocess.Popen[bytes] | None = None
 
     def start(self, timeout_s: float = 30.0) -> None:
         log = open(self.log_path, "ab")  # noqa: SIM115 - kept open for the process's lifetime
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "server.cli", "serve", "--config", str(self.config_path), "--port",
+            [sys.executable, "-m", "server.cli", self.command, "--config", str(self.config_path), "--port",
              str(self.port), "--log-level", "warning"],
             stdout=log, stderr=subprocess.STDOUT, cwd=ROOT, env=env)
         try:
@@ -107,6 +109,13 @@ class ServerProcess:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait(5)
+        self.proc = None
+
+    def kill(self) -> None:
+        """SIGKILL, as a crash or a pulled cable would end it: no clean shutdown."""
+        if self.proc is not None:
+            self.proc.kill()
+            self.proc.wait(5)
         self.proc = None
 
     def log(self) -> str:

@@ -1,4 +1,4 @@
-# Camera cam1 of the two-camera example (to the person's left, looking across the hand-over point).
+# Camera cam1 of the two-camera example (behind the person's right shoulder, looking past them at the hand-over point: the body hides the resting hand from it).
 # Run: handtrack serve --config docs/multicam/cam1.yaml
 camera: {name: cam1, frame_id: cam1_rgb_optical_frame}
 source:
@@ -10,7 +10,7 @@ robot:
   position_frame: base              # one hand-over point for every camera, in the base frame
   position_m: [0.5, 0.303, 1.14]
   base_frame_id: base_link
-  base_from_camera: {translation_m: [1.6, 1.2, 1.5], rotation_xyzw: [-0.541643, -0.578954, 0.445052, 0.41637]}
+  base_from_camera: {translation_m: [-1.6, 1.9, 1.6], rotation_xyzw: [-0.414148, 0.670106, -0.523989, 0.323843]}
 output: {frame: base}      # positions in base_link: what the fusion (and a controller) wants
 zenoh:
   enabled: true

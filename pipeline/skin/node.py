@@ -282,7 +282,12 @@ class SkinNode:
                 keep &= outside_head(pts, tuple(hd.position_m), cfg.face.radius_m)
         behind = self._drop_behind_head(cfg, joints, frame) if cfg.face.drop_behind else None
         if behind is not None:
-            keep &= pts[:, 2] <= behind[2] + cfg.face.behind_margin_m
+            # "Behind the face" as seen from the robot, not from the camera: the offered hand is on
+            # the robot's side of the face wherever the camera stands (behind the person too).
+            to_robot = np.asarray(cfg.robot.camera_position_m) - behind
+            n = float(np.linalg.norm(to_robot))
+            if n > 1e-6:
+                keep &= (pts - behind) @ (to_robot / n) >= -cfg.face.behind_margin_m
         removed = int(n_skin - keep.sum())
         pts, su, sv, sz = pts[keep], su[keep], sv[keep], sz[keep]
         if pts.shape[0] == 0:

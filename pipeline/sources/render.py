@@ -190,7 +190,8 @@ class Renderer:
             t_wall = np.where(d_w[..., 1] > 0, (self.room.wall_y_m - self.C[1]) / d_w[..., 1], np.inf)
         floor = t_floor < t_wall
         z = np.minimum(t_floor, t_wall)
-        hit = self.C + d_w * z[..., None]
+        # A ray that meets neither (a camera looking along the wall) sees nothing: no reading.
+        hit = self.C + d_w * np.where(np.isfinite(z), z, 0.0)[..., None]
         rgb = np.empty((*z.shape, 3))
         checker = ((np.floor(hit[..., 0] / 0.5) + np.floor(hit[..., 1] / 0.5)) % 2)[..., None]
         rgb[:] = np.where(floor[..., None], np.asarray(self.room.floor_rgb) + 20 * checker,
@@ -332,7 +333,8 @@ class Renderer:
         valid = (z >= RANGE_M[0]) & (z <= RANGE_M[1])
         # Shadow holes: the far side of a depth edge gets no reading (projector/camera baseline).
         edge = np.zeros_like(valid)
-        edge[:, 1:] = (zbuf[:, 1:] - zbuf[:, :-1]) > 0.08
+        with np.errstate(invalid="ignore"):  # inf - inf where nothing was hit: no edge
+            edge[:, 1:] = (zbuf[:, 1:] - zbuf[:, :-1]) > 0.08
         edge[:, 2:] |= edge[:, 1:-1]
         # Very dark surfaces return too little infrared: many of their pixels have no reading.
         rgb = res.rgb.astype(np.float32, copy=False)
