@@ -75,12 +75,20 @@ def bench_block(bench_json: Path) -> str:
     return report(json.loads(bench_json.read_text()))
 
 
+def multicam_block(multicam_json: Path) -> str:
+    from pipeline.multicam import markdown
+
+    return markdown(json.loads(multicam_json.read_text()))
+
+
 def blocks(root: Path) -> dict[str, str]:
     out = {"config-reference": reference_table()}
     if (root / "docs" / "eval" / "report.json").is_file():
         out["eval-results"] = eval_block(root / "docs" / "eval" / "report.json")
     if (root / "docs" / "random" / "report.json").is_file():
         out["random-results"] = random_block(root / "docs" / "random" / "report.json")
+    if (root / "docs" / "multicam" / "multicam.json").is_file():
+        out["multicam-results"] = multicam_block(root / "docs" / "multicam" / "multicam.json")
     if (root / "docs" / "bench.json").is_file():
         out["bench-results"] = bench_block(root / "docs" / "bench.json")
     return out

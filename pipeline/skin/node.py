@@ -282,12 +282,15 @@ class SkinNode:
                 keep &= outside_head(pts, tuple(hd.position_m), cfg.face.radius_m)
         behind = self._drop_behind_head(cfg, joints, frame) if cfg.face.drop_behind else None
         if behind is not None:
-            # "Behind the face" as seen from the robot, not from the camera: the offered hand is on
-            # the robot's side of the face wherever the camera stands (behind the person too).
-            to_robot = np.asarray(cfg.robot.camera_position_m) - behind
-            n = float(np.linalg.norm(to_robot))
-            if n > 1e-6:
-                keep &= (pts - behind) @ (to_robot / n) >= -cfg.face.behind_margin_m
+            # The offered hand is on the robot's side of the face: not farther than the face from a
+            # camera beside the robot (the usual mount, and the default whenever the robot is not
+            # clearly beyond the face); beyond the face from a camera behind the person (the robot
+            # farther than the face + margin: another camera of several).
+            margin = cfg.face.behind_margin_m
+            if cfg.robot.camera_position_m[2] > float(behind[2]) + margin:
+                keep &= pts[:, 2] >= behind[2] - margin
+            else:
+                keep &= pts[:, 2] <= behind[2] + margin
         removed = int(n_skin - keep.sum())
         pts, su, sv, sz = pts[keep], su[keep], sv[keep], sz[keep]
         if pts.shape[0] == 0:

@@ -34,6 +34,25 @@ def camera(tmp: Path, name: str, endpoint: str) -> ServerProcess:
     return ServerProcess(tmp, {k: v for k, v in data.items() if k != "server"}, name=name)
 
 
+def rosbridge_points(port: int) -> list[dict[str, Any]]:
+    import roslibpy
+
+    ros = roslibpy.Ros(host=f"ws://127.0.0.1:{port}/rosbridge", port=None)
+    got: list[dict[str, Any]] = []
+    ros.run(timeout=10)
+    try:
+        topic = roslibpy.Topic(ros, "/hand_followed", "geometry_msgs/PointStamped")
+        topic.subscribe(got.append)
+        deadline = time.monotonic() + 5.0
+        while len(got) < 5 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        topic.unsubscribe()
+    finally:
+        ros.close()
+    assert len(got) >= 5, got
+    return got
+
+
 def test_fused_stream_survives_a_camera_dying_and_takes_it_back(tmp_path: Path) -> None:
     ep = f"tcp/127.0.0.1:{free_port()}"
     fuse_cfg = yaml.safe_load((ROOT / "docs" / "multicam" / "fuse.yaml").read_text())
@@ -66,6 +85,8 @@ def test_fused_stream_survives_a_camera_dying_and_takes_it_back(tmp_path: Path) 
             with websockets.sync.client.connect(f"{fuse.ws_base}/ws/hand", open_timeout=5) as ws:
                 msg = json.loads(ws.recv(timeout=5))
             assert msg["topic"] == "/hand_followed" and msg["frame_id"] == "base_link" and "cameras" in msg
+            # ... and the same rosbridge: a real ROS client library gets PointStamped in base_link.
+            assert rosbridge_points(fuse.port)[-1]["header"]["frame_id"] == "base_link"
             time.sleep(2.0)
             t_kill = time.monotonic()
             cams["cam0"].kill()
