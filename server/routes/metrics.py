@@ -74,10 +74,29 @@ class GraphCollector(Collector):
                                   value=clients["dropped"])
         yield CounterMetricFamily("handtrack_messages_published", "messages published on the bus",
                                   value=clients["published"])
-        sel = CounterMetricFamily("handtrack_selector_selected", "selector outputs by source", labels=["source"])
-        for source, n in health["selected"].items():
-            sel.add_metric([source], float(n))
-        yield sel
+        cams = health.get("cameras")
+        if cams is None:
+            sel = CounterMetricFamily("handtrack_selector_selected", "selector outputs by source", labels=["source"])
+            for source, n in health["selected"].items():
+                sel.add_metric([source], float(n))
+            yield sel
+            return
+        # handtrack fuse: per camera, instead of the selector's sources.
+        cage = GaugeMetricFamily("handtrack_fuse_camera_age_seconds", "age of the camera's newest report",
+                                 labels=["camera"])
+        cstate = GaugeMetricFamily("handtrack_fuse_camera_state", "1 for the camera's current state",
+                                   labels=["camera", "state"])
+        contrib = CounterMetricFamily("handtrack_fuse_camera_contributed", "fused outputs the camera was part of",
+                                      labels=["camera"])
+        rej = CounterMetricFamily("handtrack_fuse_camera_rejected", "reports outside the gate", labels=["camera"])
+        for name, c in cams.items():
+            if c["age_s"] is not None:
+                cage.add_metric([name], float(c["age_s"]))
+            for st_name in ("contributing", "no hand", "rejected", "stale", "dead", "waiting"):
+                cstate.add_metric([name, st_name], 1.0 if c["state"] == st_name else 0.0)
+            contrib.add_metric([name], float(c["contributed"]))
+            rej.add_metric([name], float(c["rejected"]))
+        yield from (cage, cstate, contrib, rej)
 
 
 @router.get("/metrics", summary="Prometheus metrics (text format): per-node rate, latency, state, counters")

@@ -135,6 +135,12 @@ def test_fuse_reports_dead_cameras_and_waits(tmp_path: Path) -> None:
         with websockets.sync.client.connect(f"{fuse.ws_base}/ws/hand", open_timeout=5) as ws:
             msg = json.loads(ws.recv(timeout=5))
         assert msg["state"] == "waiting" and msg["position"] is None and "no camera reports" in msg["reason"]
+        from prometheus_client.parser import text_string_to_metric_families
+
+        fams = {f.name: f for f in text_string_to_metric_families(fuse.get("/metrics").text)}
+        waiting = [smp for smp in fams["handtrack_fuse_camera_state"].samples
+                   if smp.labels["state"] == "waiting" and smp.value == 1.0]
+        assert {smp.labels["camera"] for smp in waiting} == {"cam7", "cam8"}
         # A rejected config change leaves the running one: a camera named like the output.
         r = fuse.patch("/api/config", {"fuse": {"cameras": ["fused"]}})
         assert r.status_code == 422
