@@ -94,6 +94,10 @@ def report_from_message(camera: str, msg: dict[str, Any], received_s: float, cfg
     return CameraReport(camera, seq, stamp, received_s, pos, cov, vel, reason)
 
 
+# What states() reports per camera (``/api/health`` and ``/metrics`` use this one list).
+CAMERA_STATES = ("contributing", "no hand", "rejected", "stale", "dead", "waiting")
+
+
 @dataclass
 class CameraState:
     """What the fusion knows of one camera (for health and metrics)."""
@@ -134,15 +138,15 @@ class FuseCore:
         xs, ps, vs, who = [], [], [], []
         for name in names:
             st = self.cameras.get(name)
-            r = st.latest if st is not None else None
-            if r is None:
+            if st is None or st.latest is None:
                 continue
+            r = st.latest
             age = t - r.stamp_s
             if age > fc.max_age_s:
-                st.last_role = "stale"  # type: ignore[union-attr]
+                st.last_role = "stale"
                 continue
             if r.position is None:
-                st.last_role = "no hand"  # type: ignore[union-attr]
+                st.last_role = "no hand"
                 continue
             dt = max(age, 0.0)
             x = r.position + (r.velocity * dt if r.velocity is not None else 0.0)
@@ -206,11 +210,11 @@ class FuseCore:
         out: dict[str, dict[str, Any]] = {}
         for cam in fc.cameras:
             st = self.cameras.get(cam.name)
-            r = st.latest if st is not None else None
-            if st is None or r is None:
+            if st is None or st.latest is None:
                 out[cam.name] = {"state": "waiting", "reason": "no report yet", "age_s": None, "reports": 0,
                                  "contributed": 0, "rejected": 0}
                 continue
+            r = st.latest
             age = now_s - r.received_s
             if age > fc.dead_s:
                 state, reason = "dead", f"no report for {age:.1f} s"
@@ -221,7 +225,7 @@ class FuseCore:
             elif r.position is None:
                 state, reason = "no hand", r.reason or "no hand in view"
             else:
-                state, reason = "contributing" if st.last_role == "contributing" else st.last_role, None
+                state, reason = st.last_role, None
             out[cam.name] = {"state": state, "reason": reason, "age_s": round(age, 3), "reports": st.reports,
                              "contributed": st.contributed, "rejected": st.rejected}
         return out

@@ -17,6 +17,7 @@ from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily, Histo
 from prometheus_client.registry import Collector
 
 from pipeline.engine import HIST_BOUNDS_S
+from pipeline.fuse import CAMERA_STATES
 
 router = APIRouter(tags=["health"])
 
@@ -92,7 +93,7 @@ class GraphCollector(Collector):
         for name, c in cams.items():
             if c["age_s"] is not None:
                 cage.add_metric([name], float(c["age_s"]))
-            for st_name in ("contributing", "no hand", "rejected", "stale", "dead", "waiting"):
+            for st_name in CAMERA_STATES:
                 cstate.add_metric([name, st_name], 1.0 if c["state"] == st_name else 0.0)
             contrib.add_metric([name], float(c["contributed"]))
             rej.add_metric([name], float(c["rejected"]))

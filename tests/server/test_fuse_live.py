@@ -15,6 +15,7 @@ import websockets.sync.client
 import yaml
 
 from tests.conftest import ROOT, ServerProcess, free_port
+from tests.pipeline.sources.test_multicam import SIDE
 from tests.server.test_zenoh import client
 
 GAP_LIMIT_S = 0.25  # the target is 100 ms (README figure); CI's 2 shared cores get some slack
@@ -22,7 +23,7 @@ GAP_LIMIT_S = 0.25  # the target is 100 ms (README figure); CI's 2 shared cores 
 
 # cam1 of this test stands at the person's left, where it sees the reaching hand all along (the
 # documented cam1 stands behind them and loses the resting hand): failover, not occlusion, here.
-SIDE_POSE = {"translation_m": [1.6, 1.2, 1.5], "rotation_xyzw": [-0.541643, -0.578954, 0.445052, 0.41637]}
+SIDE_POSE = {"translation_m": list(SIDE[0]), "rotation_xyzw": list(SIDE[1])}
 
 
 def camera(tmp: Path, name: str, endpoint: str) -> ServerProcess:

@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from pipeline.config import Config, load_config
+from pipeline.config import Config, apply_patch, load_config
 from pipeline.geometry import quat_to_matrix
 from pipeline.multicam import DEFAULT_CAMERAS, run_multicam
 from pipeline.sources.scenes import MIN_VISIBLE_PX_VGA, J, SyntheticScene
@@ -20,14 +20,12 @@ SIDE = ((1.6, 1.2, 1.5), (-0.541643, -0.578954, 0.445052, 0.41637))  # at the pe
 
 def scene(path: str, view: tuple[tuple[float, ...], tuple[float, ...]] | None = None) -> SyntheticScene:
     cfg = load_config(ROOT / path)
+    if view is not None:  # the same config with the camera moved to ``view``
+        cfg = apply_patch(cfg, {"robot": {"base_from_camera": {"translation_m": list(view[0]),
+                                                                "rotation_xyzw": list(view[1])}}})
     b = cfg.robot.base_from_camera
-    v = view or (b.translation_m, b.rotation_xyzw)
-    if view is not None:  # the robot's base-frame position seen from this pose
-        R, t = quat_to_matrix(*v[1]), np.asarray(v[0])
-        robot_c = tuple(R.T @ (np.asarray(cfg.robot.position_m) - t))
-    else:
-        robot_c = cfg.robot.camera_position_m
-    return SyntheticScene("arm_handover", "vga", 0, 30.0, robot_c, v)  # type: ignore[arg-type]
+    return SyntheticScene("arm_handover", "vga", 0, 30.0, cfg.robot.camera_position_m,
+                          (b.translation_m, b.rotation_xyzw))
 
 
 def to_base(v: tuple[tuple[float, ...], tuple[float, ...]], p_c: np.ndarray) -> np.ndarray:
