@@ -140,9 +140,11 @@ class FuseNode:
         for camera, payload, received in self.source.drain():
             try:
                 msg = json.loads(payload)
+                if not isinstance(msg, dict):
+                    raise TypeError(f"a JSON {type(msg).__name__}, not an object")
                 report = report_from_message(camera, msg, received, cfg)
             except (ValueError, TypeError, KeyError) as exc:
-                self.bad += 1  # a broken message is counted and skipped
+                self.bad += 1  # a broken message is counted and skipped, the rest of the batch goes on
                 log.warning("bad report from %s: %s", camera, exc)
                 continue
             self.feed(cfg, report)

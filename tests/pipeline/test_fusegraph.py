@@ -1,0 +1,33 @@
+"""FuseNode: broken reports are counted and skipped, the good ones around them still fused."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from pipeline.bus import Bus
+from pipeline.config import Config, apply_patch
+from pipeline.fusegraph import FuseNode, Tick, ZenohReports
+
+
+def test_broken_reports_are_counted_and_skipped() -> None:
+    cfg = apply_patch(Config(), {"fuse": {"cameras": ["a"]}})
+    src = ZenohReports(cfg)
+    bus = Bus()
+    sub = bus.subscribe(frozenset({"/hand_followed"}), maxsize=None)
+    node = FuseNode(src, bus)
+
+    def good(stamp: float) -> bytes:
+        return json.dumps({"seq": 1, "stamp": stamp, "frame_id": "base_link",
+                           "position": {"x": 0.1, "y": 0.2, "z": 1.0}}).encode()
+
+    batch: list[Any] = [good(1.0), b"[1, 2]", b"not json", b"null", good(1.1)]
+    for payload in batch:
+        src.inbox.append(("a", payload, 0.0))
+    last = node.process(cfg, Tick(1, 0.0))
+    assert node.bad == 3
+    assert last is not None and last.stamp_s == 1.1 and last.cameras == ("a",)
+    msgs = []
+    while (text := sub.get_nowait()) is not None:
+        msgs.append(json.loads(text))
+    assert [m["stamp"] for m in msgs] == [1.0, 1.1]
