@@ -2,8 +2,9 @@
 
 Each frame the pixels of the tracked hand (depth-band pixels in its box, at its depth, whatever
 their colour) are gated around the current ranges (so a sleeve or the background is not learnt),
-their 3rd-97th percentiles become the target, and the ranges move towards it by ``rate``. Before
-any hand is tracked, the face region of the /head joint seeds the ranges. The hard limits in
+their 3rd-97th percentiles become the target, and the ranges move towards it by ``rate``. Until a
+hand's colour has been learnt, a vouched-for face (the /head joint or a head found from shape)
+seeds the ranges every frame: one step from the face is not enough under a strong colour cast. The hard limits in
 ``skin.adaptive.limits`` bound every range, so tuning can never drift onto the background.
 """
 
@@ -49,13 +50,14 @@ class ThresholdTuner:
         self._ranges: dict[str, Ranges] = {}
         self._key: Any = None
         self.updates = 0
+        self.hand_updates = 0  # updates learnt from the followed hand (a face only seeds until then)
 
     def _reset_if_changed(self, cfg: SkinConfig) -> None:
         key = (cfg.ycbcr, cfg.hsv, cfg.normrg, cfg.adaptive, cfg.color_space, cfg.combined)
         if key != self._key:  # the operator changed thresholds: start again from them
             self._key = key
             self._ranges = {sp: config_ranges(sp, cfg) for sp in spaces_of(cfg)}
-            self.updates = 0
+            self.updates = self.hand_updates = 0
 
     def ranges(self, cfg: SkinConfig) -> dict[str, Ranges] | None:
         if not cfg.adaptive.enabled:
@@ -64,7 +66,7 @@ class ThresholdTuner:
         return self._ranges
 
     def update(self, cfg: SkinConfig, pixels_rgb: np.ndarray, gate_scale: float = 1.0,
-               pcts: tuple[float, float] = (3.0, 97.0)) -> bool:
+               pcts: tuple[float, float] = (3.0, 97.0), source: str = "hand") -> bool:
         """Move the ranges towards the colour of ``pixels_rgb`` (the hand's); True if they moved."""
         if not cfg.adaptive.enabled or pixels_rgb.shape[0] < MIN_PIXELS:
             return False
@@ -94,6 +96,7 @@ class ThresholdTuner:
             moved = True
         if moved:
             self.updates += 1
+            self.hand_updates += source == "hand"
         return moved
 
     def current(self) -> dict[str, Ranges]:

@@ -6,8 +6,9 @@ A skin region (a Euclidean cluster of skin points) is not yet a hand:
 - a longer one is a hand joined to something by skin-coloured pixels (a bare forearm, a sleeve or
   shirt of skin colour): the hand is sought at its extremities. Geodesic distances on the region's
   voxel graph from its middle give its tips (accumulative geodesic extrema). A tip where the region
-  goes on beyond what was seen (it meets a non-skin surface at the same depth: the sleeve, the
-  trousers, the hair; or the border of the image or the search region) is not an end. At a true end,
+  goes on beyond what was seen (a non-skin surface at the same depth lies beyond it, outwards: the
+  sleeve, the hair; a nearer surface hides it; or the border of the image or the search region) is
+  not an end. A surface touching it from the side (the thigh beside a hanging fist) does not count. At a true end,
   the ``hand.length_m`` of surface nearest the tip is a candidate, if what lies behind it is a limb
   (narrower than ``hand.limb_width_m``), not the edge of a wider surface (a torso, a box);
 - a flat region (thickness, once the sensor's noise is taken off, below ``hand.flat_ratio`` of its
@@ -41,6 +42,7 @@ PIECE_MIN_M = 0.14  # a region this long that goes on at both ends is a piece of
 PIECE_END = 0.6  # ... at each end, this share of the points goes on
 OCCLUDER_M = 0.05  # a neighbour this much nearer the camera hides where the region goes on
 FLAT_MIN_WIDTH_M = 0.12  # narrower than this, a flat surface may be a palm: flatness is not judged
+BEYOND_COS = 0.3  # a neighbour lies beyond an end when its direction is within ~70 degrees of outward
 
 
 def depth_sigma_m(z_m: float) -> float:
@@ -99,16 +101,54 @@ def is_flat(size: np.ndarray, sd: np.ndarray, z_m: float, cfg: HandConfig) -> bo
     return thickness(sd, z_m) < cfg.flat_ratio * width_sd
 
 
+@dataclass
+class GoesOn:
+    """Where a region goes on beyond what was seen, per point: ``edge`` (the image or search-region
+    border, or a nearer surface hiding it: it may go on behind that in any direction) or
+    ``attached`` to a non-skin surface at its depth, which lies towards ``offset`` (summed grid
+    offsets of those neighbours, u and v). A same-depth surface makes an end go on only when it lies
+    beyond that end, outwards: a cuff or the hair lies beyond the skin; a fist hanging beside the
+    thigh touches the trousers from the side and is still a free end."""
+
+    edge: np.ndarray
+    attached: np.ndarray
+    offset: np.ndarray  # (N, 2) float32
+
+    @staticmethod
+    def of(x: GoesOn | np.ndarray) -> GoesOn:
+        if isinstance(x, GoesOn):
+            return x
+        b = np.asarray(x, dtype=bool)  # direction unknown: it goes on in every direction
+        return GoesOn(b, b, np.zeros((b.size, 2), np.float32))
+
+    def beyond(self, sel: np.ndarray, outward_uv: np.ndarray) -> np.ndarray:
+        """Per point of ``sel``: does the region go on in the image direction ``outward_uv``?"""
+        o = self.offset[sel]
+        along = o @ outward_uv.astype(np.float32)
+        return self.edge[sel] | (self.attached[sel] & (along > BEYOND_COS * np.linalg.norm(o, axis=1)))
+
+
+def image_direction(p: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Unit image direction (u, v) of a small 3D displacement ``d`` at point ``p`` (pinhole, any
+    focal length: only the direction is kept)."""
+    z = max(float(p[2]), 1e-6)
+    uv = np.array([d[0] - p[0] * d[2] / z, d[1] - p[1] * d[2] / z])
+    n = float(np.linalg.norm(uv))
+    return uv / n if n > 1e-9 else uv
+
+
 def attached_points(u: np.ndarray, v: np.ndarray, z: np.ndarray, band_u: np.ndarray, band_v: np.ndarray,
-                    band_z: np.ndarray, band_skin: np.ndarray, shape: tuple[int, int], stride: int) -> np.ndarray:
+                    band_z: np.ndarray, band_skin: np.ndarray, shape: tuple[int, int],
+                    stride: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For each skin point (u, v, z): does the surface go on next to it (within ``ATTACH_CELLS`` on
-    the sampling grid) beyond what the skin region shows? Either a non-skin surface at the same depth
-    (a sleeve, hair: the region continues in another colour) or a nearer one (an occluder: the region
-    continues behind it, as a forearm whose hand is behind the back). Only the grid around the points
-    is built."""
+    the sampling grid) beyond what the skin region shows, and towards where? Either a non-skin
+    surface at the same depth (a sleeve, hair: the region continues in another colour) or a nearer
+    one (an occluder: the region continues behind it, as a forearm whose hand is behind the back).
+    Returns, per point, same-depth attachment, occlusion, and the summed grid offsets (du, dv) of the
+    same-depth neighbours. Only the grid around the points is built."""
     c = ATTACH_CELLS
     if u.size == 0:
-        return np.zeros(0, dtype=bool)
+        return np.zeros(0, dtype=bool), np.zeros(0, dtype=bool), np.zeros((0, 2), np.float32)
     g0u, g0v = int(u.min()) // stride - c, int(v.min()) // stride - c
     gw, gh = int(u.max()) // stride - g0u + c + 1, int(v.max()) // stride - g0v + c + 1
     bu, bv = band_u // stride - g0u, band_v // stride - g0v
@@ -119,13 +159,18 @@ def attached_points(u: np.ndarray, v: np.ndarray, z: np.ndarray, band_u: np.ndar
     near = np.full((gh, gw), np.inf, dtype=np.float32)  # depth of any band pixel
     near[bv, bu] = bz
     gu, gv = u // stride - g0u, v // stride - g0v
-    out = np.zeros(u.shape, dtype=bool)
+    same = np.zeros(u.shape, dtype=bool)
+    hidden = np.zeros(u.shape, dtype=bool)
+    off = np.zeros((u.size, 2), np.float32)
     for dv in range(-c, c + 1):
         for du in range(-c, c + 1):
             if du or dv:
                 n = other[gv + dv, gu + du]
-                out |= ((n > 0) & (np.abs(n - z) < ATTACH_DEPTH_M)) | (near[gv + dv, gu + du] < z - OCCLUDER_M)
-    return out
+                hit = (n > 0) & (np.abs(n - z) < ATTACH_DEPTH_M)
+                same |= hit
+                off[hit] += (du, dv)
+                hidden |= near[gv + dv, gu + du] < z - OCCLUDER_M
+    return same, hidden, off
 
 
 def _region_graph(cl: Clusters, k: int) -> tuple[np.ndarray, csr_matrix]:
@@ -151,10 +196,12 @@ class Tip:
     continues: float  # share of the points at the tip that go on (a sleeve, hair, the border)
 
 
-def extremities(cl: Clusters, k: int, continues_vox: np.ndarray, cfg: HandConfig) -> list[Tip]:
+def extremities(cl: Clusters, k: int, goes_on: Callable[[np.ndarray, np.ndarray, np.ndarray], float],
+                cfg: HandConfig) -> list[Tip]:
     """Tips of region ``k``: accumulative geodesic extrema (Plagemann et al. 2010) from the region's
-    middle, on its voxel graph. ``continues_vox`` is, per voxel of the region, the share of its
-    points where the region goes on beyond what was seen."""
+    middle, on its voxel graph. ``goes_on(voxels, at, outward)`` is the share of the points of those
+    (global) voxels where the region goes on beyond what was seen, outwards (the 3D direction
+    ``outward`` at point ``at``)."""
     assert cl.centroids is not None and cl.voxel_points is not None
     vox, g = _region_graph(cl, k)
     n = vox.size
@@ -185,7 +232,10 @@ def extremities(cl: Clusters, k: int, continues_vox: np.ndarray, cfg: HandConfig
         behind = (dt > L) & (dt <= L + 0.05)
         at_tip = dt <= 0.04
         width = float(principal(cent[behind])[0][0]) if behind.sum() >= 3 else 0.0
-        cont = float((continues_vox[at_tip] * weight[at_tip]).sum() / max(weight[at_tip].sum(), 1.0))
+        tip_c = (weight[at_tip, None] * cent[at_tip]).sum(axis=0) / max(weight[at_tip].sum(), 1.0)
+        back = (dt > 0.04) & (dt <= L)
+        outward = tip_c - cent[back].mean(axis=0) if back.any() else tip_c - cent[mid]
+        cont = goes_on(vox[at_tip], tip_c, outward)
         tips.append(Tip(vox[patch], width, cont))
         d = np.minimum(d, np.where(np.isfinite(dt), dt, np.inf))
     return tips
@@ -237,30 +287,35 @@ def shape_score(hyp: Hypothesis, cfg: HandConfig) -> float:
     return float(s_len * s_wid * s_thk)
 
 
-def _goes_on_at_both_ends(p: np.ndarray, goes_on: np.ndarray) -> bool:
-    """Does a region continue beyond what was seen at both ends of its long axis (within 3 cm of each)?"""
-    q = p.astype(np.float64) - p.mean(axis=0)
+def _goes_on_at_both_ends(p: np.ndarray, goes_on: GoesOn) -> bool:
+    """Does a region continue beyond what was seen at both ends of its long axis (within 3 cm of
+    each), outwards at each?"""
+    c = p.astype(np.float64).mean(axis=0)
+    q = p.astype(np.float64) - c
     _, vecs = np.linalg.eigh(q.T @ q)
-    s = q @ vecs[:, -1]
+    axis = vecs[:, -1]
+    s = q @ axis
     lo, hi = s <= s.min() + 0.03, s >= s.max() - 0.03
-    return bool(goes_on[lo].mean() > PIECE_END and goes_on[hi].mean() > PIECE_END)
+    out_lo, out_hi = image_direction(c, -axis), image_direction(c, axis)
+    return bool(goes_on.beyond(np.flatnonzero(lo), out_lo).mean() > PIECE_END
+                and goes_on.beyond(np.flatnonzero(hi), out_hi).mean() > PIECE_END)
 
 
 def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
-               continues: Callable[[np.ndarray], np.ndarray], shape: tuple[int, int], cfg: HandConfig,
+               continues: Callable[[np.ndarray], GoesOn | np.ndarray], shape: tuple[int, int], cfg: HandConfig,
                offset_m: float, band_m: tuple[float, float] = (0.0, np.inf)) -> list[Hypothesis]:
     """Every region's candidates. ``continues(idx)`` says, for the points ``idx``, where the region
     goes on beyond what was seen (attached to a non-skin surface, or on the image or search-region
-    border); it is asked only for regions longer than a hand."""
+    border: a ``GoesOn``, or plain flags when the direction is unknown); it is asked only for
+    regions longer than a hand or pieces of a limb."""
     out: list[Hypothesis] = []
     assert cl.voxel_of_point is not None and cl.voxel_label is not None
-    nv = cl.voxel_label.shape[0]
     for k in range(cl.count):
         idx = np.flatnonzero(cl.labels == k)
         whole = _hypothesis(idx, pts, u, v, shape, k, False, cfg, offset_m, band_m)
         if whole.size[0] <= cfg.max_size_m:
             piece = whole.reason is None and whole.size[0] >= PIECE_MIN_M
-            if piece and _goes_on_at_both_ends(pts[idx], continues(idx)):
+            if piece and _goes_on_at_both_ends(pts[idx], GoesOn.of(continues(idx))):
                 # A piece of a limb (a bare forearm between its cuff and a hand hidden behind the back):
                 # a hand has a free end.
                 whole.reason, whole.detail = "too big", "goes on at both ends: a piece of a limb"
@@ -268,10 +323,15 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
             continue
         # Longer than a hand: its extremities (a flat surface's are its corners, and flat again).
         vop = cl.voxel_of_point[idx]
-        share = np.bincount(vop, weights=continues(idx).astype(np.float64), minlength=nv) / np.maximum(
-            np.bincount(vop, minlength=nv), 1)
+        g = GoesOn.of(continues(idx))
+
+        def tip_goes_on(voxels: np.ndarray, at: np.ndarray, outward: np.ndarray,
+                        vop: np.ndarray = vop, g: GoesOn = g) -> float:
+            sel = np.flatnonzero(np.isin(vop, voxels))
+            return float(g.beyond(sel, image_direction(at, outward)).mean()) if sel.size else 0.0
+
         found = False
-        for tip in extremities(cl, k, share[np.flatnonzero(cl.voxel_label == k)], cfg):
+        for tip in extremities(cl, k, tip_goes_on, cfg):
             if tip.continues > CONTINUES_MAX:
                 continue  # the region goes on there (a sleeve end, the hair, a border): not an end
             sel = idx[np.isin(vop, tip.voxels)]

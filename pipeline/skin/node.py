@@ -20,7 +20,7 @@ from pipeline.skin.depth import back_project, depth_candidates
 from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, head_shape
-from pipeline.skin.hypotheses import Hypothesis, attached_points, hypotheses, palm_centre, shape_score
+from pipeline.skin.hypotheses import GoesOn, Hypothesis, attached_points, hypotheses, palm_centre, shape_score
 from pipeline.skin.identity import HandIdentity
 from pipeline.skin.track import HandTrack, search_region
 
@@ -303,10 +303,11 @@ class SkinNode:
         # Where a region goes on beyond what was seen: a non-skin surface at the same depth (sleeve,
         # hair), or the border of the image or of the search region.
         u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
-        def continues(idx: np.ndarray) -> np.ndarray:
+        def continues(idx: np.ndarray) -> GoesOn:
             pu, pv = su[idx], sv[idx]
             edge = (pu < u0 + 2 * stride) | (pu >= u1 - 2 * stride) | (pv < v0 + 2 * stride) | (pv >= v1 - 2 * stride)
-            return edge | attached_points(pu, pv, sz[idx], u, v, z, is_skin, frame.shape, stride)
+            same, hidden, off = attached_points(pu, pv, sz[idx], u, v, z, is_skin, frame.shape, stride)
+            return GoesOn(edge | hidden, same, off)
 
         hyps = hypotheses(pts, su, sv, cl, continues, frame.shape, cfg.hand, sc.palm_offset_m,
                           (sc.depth.near_m, sc.depth.far_m))
@@ -514,8 +515,8 @@ class SkinNode:
             inside = closed[(bv - v0) // stride, (bu - u0) // stride] > 0
             self.tuner.update(sc, frame.rgb[bv[inside], bu[inside]])
             return
-        if self.tuner.updates > 0:
-            return
+        if self.tuner.hand_updates > 0:
+            return  # the hand's own colour, once learnt, is the better sample: the face only seeds
         heads = [t for t in self.heads.current(frame.stamp_s, cfg.face.head_max_age_s)
                  if t.source in ("skeleton", "shape") and t.position_m[2] > 0.3]
         if not heads:
@@ -528,5 +529,5 @@ class SkinNode:
             return
         u, v, z = s.cand
         sel = (np.abs(u - hu) < r_px) & (np.abs(v - hv) < r_px) & (np.abs(z - (head[2] - 0.08)) < 0.06)
-        self.tuner.update(sc, frame.rgb[v[sel], u[sel]], gate_scale=2.5, pcts=(15.0, 85.0))
+        self.tuner.update(sc, frame.rgb[v[sel], u[sel]], gate_scale=2.5, pcts=(15.0, 85.0), source="face")
 

@@ -13,3 +13,21 @@ def test_percentiles_are_numpys_to_the_bit() -> None:
         x = rng.random((n, 3)) * 255
         for ps in ((3.0, 97.0), (15.0, 85.0), (0.0, 100.0)):
             assert np.array_equal(percentiles(x, ps), np.percentile(x, ps, axis=0))
+
+
+def test_a_vouched_for_face_seeds_the_ranges_until_a_hand_is_learnt() -> None:
+    # Random-suite episode 117 (suite seed 0): cool light, a healthy skeleton, the person's skin
+    # grey-brown (Cr ~128, below the untuned 135). One step from the face (the old rule) never
+    # found a hand in 30 frames; following the face every frame until a hand is learnt finds them.
+    from pipeline.sources.episodes import Episode
+    from tests.pipeline.scenes import run
+
+    ep = Episode(0, 117)
+    on_a_hand = []
+    for _, truth, res in run(ep, 30):
+        hands = truth.hands[np.isfinite(truth.hands).all(axis=1)]
+        if res.object_m is not None and hands.size:
+            on_a_hand.append(float(np.linalg.norm(hands - np.asarray(res.object_m), axis=1).min()) < 0.10)
+        else:
+            on_a_hand.append(False)
+    assert np.mean(on_a_hand) >= 0.8

@@ -7,7 +7,7 @@ import pytest
 
 from pipeline.config import Config, HandConfig
 from pipeline.skin.clusters import euclidean_clusters
-from pipeline.skin.hypotheses import hypotheses, is_flat, principal, shape_score
+from pipeline.skin.hypotheses import GoesOn, hypotheses, is_flat, principal, shape_score
 from tests.pipeline.scenes import DARK_SKIN, LIGHT_SKIN, border_box, episode, errors_cm, run
 
 CFG = HandConfig()
@@ -39,6 +39,31 @@ def test_a_hand_joined_to_its_forearm_is_found_at_the_free_end() -> None:
     assert len(good) == 1 and good[0].extremity
     assert abs(good[0].position[0] - 0.37) < 0.06  # the fist's end, not the cut at the shoulder
     assert all(h.position[0] > 0.2 for h in hyps)  # the sleeve end is no candidate at all
+
+
+def _goes_on(pts: np.ndarray, touching: np.ndarray, offset_uv: tuple[float, float]) -> GoesOn:
+    """The shoulder end goes on (a cut); the points ``touching`` meet a same-depth non-skin surface
+    that lies towards ``offset_uv`` on the image."""
+    off = np.zeros((len(pts), 2), np.float32)
+    off[touching] = offset_uv
+    return GoesOn(pts[:, 0] < 0.02, touching, off)
+
+
+def _free_hands(pts: np.ndarray, u: np.ndarray, v: np.ndarray, g: GoesOn) -> list:
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    hyps = hypotheses(pts, u, v, cl, lambda i: GoesOn(g.edge[i], g.attached[i], g.offset[i]), (480, 640), CFG, 0.0)
+    return [h for h in hyps if h.reason is None]
+
+
+def test_a_fist_touching_the_thigh_from_the_side_is_still_a_free_end() -> None:
+    # A fist hanging beside the hip: the trousers touch it from the side (+v on the image, across
+    # the arm), not beyond its end (+u, along the arm): it is still the hand.
+    pts, u, v, _ = _arm_and_hand()
+    side = (pts[:, 0] > 0.33) & (pts[:, 1] > 0.0)
+    good = _free_hands(pts, u, v, _goes_on(pts, side, (0.0, 2.0)))
+    assert len(good) == 1 and abs(good[0].position[0] - 0.37) < 0.06
+    # The same contact beyond the end (a sleeve going on past the skin): no free end there.
+    assert not _free_hands(pts, u, v, _goes_on(pts, pts[:, 0] > 0.40, (2.0, 0.0)))
 
 
 def test_a_flat_board_is_flat_at_any_size_above_a_palm() -> None:
