@@ -176,6 +176,9 @@ class Stage:
     def prepare(self) -> None:
         """Called before (re)opening the node."""
 
+    def reconfigure(self, old: Any, new: Any) -> None:
+        """Called by ``Graph.set_config`` with the configuration before and after a change."""
+
     async def _call(self, fn: Callable[..., T], *args: Any) -> T:
         # Live, CPU-bound nodes run off the loop so the branches overlap and the server stays
         # responsive. In lockstep one frame is in the graph at a time and nothing else is served:
@@ -226,12 +229,15 @@ class SourceStage(Stage):
     """Reads frames from a source, paced by the source's period (none when offline or lockstep)."""
 
     def __init__(self, node: Source, graph: Graph, out: Slot[Any], done: Slot[Any] | None = None,
-                 check: Callable[[Any], str | None] | None = None):
+                 check: Callable[[Any], str | None] | None = None,
+                 rebuild: tuple[Callable[[Any], Any], Callable[[Any], Source]] | None = None):
         super().__init__(node, graph)
         self.source = node
         self.out = out
         self.check = check  # why a frame is unusable (counted and skipped), or None
         self.done = done  # lockstep: the slot whose value marks a frame as finished
+        # (key, make): a config change that changes key(config) swaps in make(config)
+        self.rebuild = rebuild
         self._next_t: float | None = None
         self._last_seq = -1
         self._pending: Source | None = None
@@ -241,6 +247,12 @@ class SourceStage(Stage):
     def replace(self, source: Source) -> None:
         """Swap in a new source before the next read (config change); the old one is closed."""
         self._pending = source
+
+    def reconfigure(self, old: Any, new: Any) -> None:
+        if self.rebuild is not None:
+            key, make = self.rebuild
+            if key(old) != key(new):
+                self.replace(make(new))
 
     def prepare(self) -> None:
         # A failing source (a camera that is not there) is replaced before the next attempt to open.
@@ -445,7 +457,9 @@ class Graph:
         raise KeyError(name)
 
     def set_config(self, config: Any) -> None:
-        self.config = config
+        old, self.config = self.config, config
+        for s in self.stages:
+            s.reconfigure(old, config)
 
     def on_failure(self, name: str) -> None:
         self.failures += 1  # lockstep stages stop waiting for a frame a node failed on

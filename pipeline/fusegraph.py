@@ -210,13 +210,6 @@ class FuseGraph(Graph):
     fuse: FuseNode
     monitor: FuseMonitor
 
-    def set_config(self, config: Config) -> None:
-        old = self.config
-        super().set_config(config)
-        if (old.fuse.cameras, old.zenoh) != (config.fuse.cameras, config.zenoh):
-            # New cameras or endpoints: subscribe again (the fusion keeps its state).
-            self.source_stage.replace(self._new_source(config))
-
     def _new_source(self, config: Config) -> ZenohReports:
         src = ZenohReports(config, self.clock)
         self.fuse.source = src
@@ -236,13 +229,18 @@ class FuseGraph(Graph):
         }
 
 
+def _subscription_key(cfg: Config) -> tuple[Any, ...]:
+    return (cfg.fuse.cameras, cfg.zenoh)
+
+
 def build_fuse_graph(config: Config, bus: Bus | None = None) -> FuseGraph:
     bus = bus if bus is not None else Bus()
     g = FuseGraph(config, bus)
     ticks, fused = g.slot("ticks"), g.slot("fused")
     source = ZenohReports(config, g.clock)
     g.fuse = FuseNode(source, bus)
-    g.source_stage = SourceStage(source, g, ticks)
+    # New cameras or endpoints: subscribe again (the fusion keeps its state).
+    g.source_stage = SourceStage(source, g, ticks, rebuild=(_subscription_key, g._new_source))
     g.add(g.source_stage)
     g.add(MapStage(g.fuse, g, ticks, fused, threaded=False))
     g.monitor = FuseMonitor(g.fuse, bus, g.clock)

@@ -69,14 +69,7 @@ class TrackingGraph(Graph):
     selector: SelectorNode
     skin_node: SkinNode
     source_stage: SourceStage
-    owns_source: bool
     foxglove: FoxgloveNode
-
-    def set_config(self, config: Config) -> None:
-        old = self.config
-        super().set_config(config)
-        if self.owns_source and _source_key(old) != _source_key(config):
-            self.source_stage.replace(make_source(config))
 
     def health(self) -> dict[str, Any]:
         h = self.monitor.health
@@ -98,14 +91,14 @@ def build_graph(config: Config, *, source: Source | None = None, bus: Bus | None
     once written)."""
     bus = bus if bus is not None else Bus()
     g = TrackingGraph(config, bus, lockstep=lockstep)
-    g.owns_source = source is None
     frames, joints, skin, faces = g.slot("frames"), g.slot("joints"), g.slot("skin"), g.slot("faces")
     poses, published = g.slot("poses"), g.slot("published")
     shown = g.slot("shown") if mcap is not None else None
     done = shown if shown is not None else published
 
+    # A source the graph made is made again when its settings change; one handed in stays.
     g.source_stage = SourceStage(source or make_source(config), g, frames, done=done if lockstep else None,
-                                 check=frame_problem)
+                                 check=frame_problem, rebuild=(_source_key, make_source) if source is None else None)
     g.add(g.source_stage)
     g.add(MapStage(SkeletonNode(), g, frames, joints, threaded=False))
     g.add(MapStage(FaceDetectorNode(), g, frames, faces, sides=[joints]))

@@ -7,7 +7,7 @@ from typing import Any
 
 from pipeline.bus import Bus
 from pipeline.config import Config, apply_patch
-from pipeline.fusegraph import FuseNode, Tick, ZenohReports
+from pipeline.fusegraph import FuseNode, Tick, ZenohReports, build_fuse_graph
 
 
 def test_broken_reports_are_counted_and_skipped() -> None:
@@ -31,3 +31,16 @@ def test_broken_reports_are_counted_and_skipped() -> None:
     while (text := sub.get_nowait()) is not None:
         msgs.append(json.loads(text))
     assert [m["stamp"] for m in msgs] == [1.0, 1.1]
+
+
+def test_a_change_of_cameras_subscribes_again_and_anything_else_does_not() -> None:
+    # Nothing is opened here: the graph is built, not run; the swap happens at the source's next step.
+    cfg = apply_patch(Config(), {"fuse": {"cameras": ["a"]}})
+    g = build_fuse_graph(cfg)
+    first = g.fuse.source
+    g.set_config(apply_patch(cfg, {"fuse": {"gate_m": 0.2}}))
+    assert g.fuse.source is first and g.source_stage._pending is None
+    g.set_config(apply_patch(cfg, {"fuse": {"cameras": ["a", "b"]}}))
+    new = g.source_stage._pending
+    assert isinstance(new, ZenohReports) and new is not first and g.fuse.source is new
+    assert [c.name for c in new.config.fuse.cameras] == ["a", "b"]
