@@ -4,8 +4,9 @@ Each frame the pixels of the tracked hand (depth-band pixels in its box, at its 
 their colour) are gated around the current ranges (so a sleeve or the background is not learnt),
 their 3rd-97th percentiles become the target, and the ranges move towards it by ``rate``. Until a
 hand's colour has been learnt, a vouched-for face (the /head joint or a head found from shape)
-seeds the ranges every frame: one step from the face is not enough under a strong colour cast. The hard limits in
-``skin.adaptive.limits`` bound every range, so tuning can never drift onto the background.
+seeds the ranges every frame: one step from the face is not enough under a strong colour cast.
+The hard limits in ``skin.adaptive.limits`` bound every range, so tuning can never drift onto the
+background.
 """
 
 from __future__ import annotations
@@ -49,7 +50,6 @@ class ThresholdTuner:
     def __init__(self) -> None:
         self._ranges: dict[str, Ranges] = {}
         self._key: Any = None
-        self.updates = 0
         self.hand_updates = 0  # updates learnt from the followed hand (a face only seeds until then)
 
     def _reset_if_changed(self, cfg: SkinConfig) -> None:
@@ -57,7 +57,7 @@ class ThresholdTuner:
         if key != self._key:  # the operator changed thresholds: start again from them
             self._key = key
             self._ranges = {sp: config_ranges(sp, cfg) for sp in spaces_of(cfg)}
-            self.updates = self.hand_updates = 0
+            self.hand_updates = 0
 
     def ranges(self, cfg: SkinConfig) -> dict[str, Ranges] | None:
         if not cfg.adaptive.enabled:
@@ -94,9 +94,8 @@ class ThresholdTuner:
             new_hi[:n_ch] = np.clip(new_hi[:n_ch], lim_lo[:n_ch], lim_hi[:n_ch])
             self._ranges[sp] = (new_lo, np.maximum(new_hi, new_lo))
             moved = True
-        if moved:
-            self.updates += 1
-            self.hand_updates += source == "hand"
+        if moved and source == "hand":
+            self.hand_updates += 1
         return moved
 
     def current(self) -> dict[str, Ranges]:

@@ -8,9 +8,10 @@ A skin region (a Euclidean cluster of skin points) is not yet a hand:
   voxel graph from its middle give its tips (accumulative geodesic extrema). A tip where the region
   goes on beyond what was seen (a non-skin surface at the same depth lies beyond it, outwards: the
   sleeve, the hair; a nearer surface hides it; or the border of the image or the search region) is
-  not an end. A surface touching it from the side (the thigh beside a hanging fist) does not count. At a true end,
-  the ``hand.length_m`` of surface nearest the tip is a candidate, if what lies behind it is a limb
-  (narrower than ``hand.limb_width_m``), not the edge of a wider surface (a torso, a box);
+  not an end; a surface touching it from the side (the thigh beside a hanging fist) does not count.
+  At a true end, the ``hand.length_m`` of surface nearest the tip is a candidate, if what lies
+  behind it is a limb (narrower than ``hand.limb_width_m``), not the edge of a wider surface (a
+  torso, a box);
 - a flat region (thickness, once the sensor's noise is taken off, below ``hand.flat_ratio`` of its
   width) is a box face, a sheet or a wall: never a hand, whatever its size or where it is cut.
 
