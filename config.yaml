@@ -99,7 +99,7 @@ face:
   remove_near_head: true    # drop skin points within radius_m of the /head joint (or the last face seen)
   radius_m: 0.16
   head_max_age_s: 1.0       # the last /head or face seen is used this long after losing it
-  drop_behind: true         # drop skin on the far side of the face from the robot (by depth), beyond behind_margin_m
+  drop_behind: true         # drop skin on the far side of the person from the robot (by depth): beyond the face + behind_margin_m or the skeleton down to the hips + 10 cm
   behind_margin_m: 0.3
   detector:                 # OpenCV Haar frontal-face cascade, in its own node, at its own rate
     enabled: false

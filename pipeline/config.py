@@ -309,10 +309,11 @@ class FaceConfig(_Model):
     remove_near_head: bool = Field(True, description="drop skin points near the /head joint (or the last face seen)")
     radius_m: float = Field(0.16, ge=0.0, le=1.0, description="radius around /head that is removed")
     head_max_age_s: float = Field(1.0, gt=0.0, le=60.0, description="oldest /head joint or face still used")
-    drop_behind: bool = Field(True, description="drop skin on the far side of the face from the robot, "
-                              "along the camera's depth: farther than the face + margin (the usual mount), or "
-                              "nearer than the face - margin when the robot is farther than the face + margin "
-                              "(a camera behind the person)")
+    drop_behind: bool = Field(True, description="drop skin on the far side of the person from the robot, "
+                              "along the camera's depth: farther than the face + margin, or than the skeleton's "
+                              "upper body (its live joints down to the hips) + 10 cm, whichever is farther (the "
+                              "usual mount); mirrored when the robot is farther than the face + margin (a camera "
+                              "behind the person)")
     behind_margin_m: float = Field(0.3, ge=0.0, le=5.0, description="how far behind the face skin is still kept")
     detector: DetectorConfig = DetectorConfig()
     head: HeadFinderConfig = HeadFinderConfig()

@@ -13,7 +13,16 @@ A skin region (a Euclidean cluster of skin points) is not yet a hand:
   behind it is a limb (narrower than ``hand.limb_width_m``), not the edge of a wider surface (a
   torso, a box);
 - a flat region (thickness, once the sensor's noise is taken off, below ``hand.flat_ratio`` of its
-  width) is a box face, a sheet or a wall: never a hand, whatever its size or where it is cut.
+  width) is a box face, a sheet or a wall: never a hand, whatever its size or where it is cut;
+- a region hidden at one end (by a nearer surface, or the image border) is as long as what is seen
+  and more: one already 60 % of a hand's length there is more than a hand (an upper arm going
+  behind a box); a region's own nearer part (the rim of a tilted palm) hides nothing of it;
+- a candidate whose outline is mostly a non-skin surface at its depth (``GoesOn.embedded``: a
+  shirt's shade fold, a face between hair and neck, a palm laid flat on the chest) is marked: the
+  identity step lets it go on being the followed hand but never start or take over a track unless
+  a healthy skeleton hand vouches for it;
+- where a healthy skeleton puts a hand that no candidate stands for, the region reaching it is split
+  there (``skeleton_splits``): the hand merged with a skin-coloured sleeve or thigh.
 
 Assumptions, stated where they are used: an adult hand (4-24 cm long, at most 17 cm wide), the
 Kinect-class depth noise model (standard deviation 1.2 mm + 1.9 mm x (z - 0.4 m)^2, Nguyen et al.
@@ -26,6 +35,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -44,6 +54,8 @@ PIECE_END = 0.6  # ... at each end, this share of the points goes on
 OCCLUDER_M = 0.05  # a neighbour this much nearer the camera hides where the region goes on
 FLAT_MIN_WIDTH_M = 0.12  # narrower than this, a flat surface may be a palm: flatness is not judged
 BEYOND_COS = 0.3  # a neighbour lies beyond an end when its direction is within ~70 degrees of outward
+EMBEDDED_MIN = 0.6  # a candidate whose outline is more than this a surface at its depth or nearer is embedded
+EMBEDDED_DETAIL = "its outline is a surface at its depth: only a healthy skeleton hand can vouch for it"
 
 
 def depth_sigma_m(z_m: float) -> float:
@@ -71,6 +83,22 @@ class Hypothesis:
     track: int | None = None
     confirmed: bool = False
     arm_distance_m: float | None = None
+    # Its outline is a surface at its depth or nearer: it may go on being followed, never start a
+    # track. Asked only when the identity step needs it (``embedded_fn``, measured then).
+    embedded_fn: Callable[[], bool] | None = None
+    _embedded: bool | None = None
+
+    @property
+    def embedded(self) -> bool:
+        if self._embedded is None:
+            self._embedded = bool(self.embedded_fn()) if self.embedded_fn is not None else False
+            if self._embedded and self.reason is None and self.detail is None:
+                self.detail = EMBEDDED_DETAIL
+        return self._embedded
+
+    @embedded.setter
+    def embedded(self, value: bool) -> None:
+        self._embedded = value
 
 
 def principal(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -114,6 +142,16 @@ class GoesOn:
     edge: np.ndarray
     attached: np.ndarray
     offset: np.ndarray  # (N, 2) float32
+    boundary: np.ndarray | None = None  # on the region's outline (None: unknown, every point)
+    occluded: np.ndarray | None = None  # a nearer surface beside it (None: unknown, nowhere)
+
+    def embedded(self, sel: np.ndarray) -> bool:
+        """Is the outline of the points ``sel`` mostly a non-skin surface at its depth or a nearer one:
+        a patch of a surface (a shade fold of a shirt), the stub of an arm between its sleeve and the
+        torso, a palm laid flat on the chest; not a hand standing free in the air?"""
+        b = self.boundary[sel] if self.boundary is not None else np.ones(sel.size, dtype=bool)
+        held = self.attached[sel] if self.occluded is None else self.attached[sel] | self.occluded[sel]
+        return bool(b.sum() >= 4 and float(held[b].mean()) > EMBEDDED_MIN)
 
     @staticmethod
     def of(x: GoesOn | np.ndarray) -> GoesOn:
@@ -138,40 +176,71 @@ def image_direction(p: np.ndarray, d: np.ndarray) -> np.ndarray:
     return uv / n if n > 1e-9 else uv
 
 
-def attached_points(u: np.ndarray, v: np.ndarray, z: np.ndarray, band_u: np.ndarray, band_v: np.ndarray,
-                    band_z: np.ndarray, band_skin: np.ndarray, shape: tuple[int, int],
-                    stride: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For each skin point (u, v, z): does the surface go on next to it (within ``ATTACH_CELLS`` on
-    the sampling grid) beyond what the skin region shows, and towards where? Either a non-skin
-    surface at the same depth (a sleeve, hair: the region continues in another colour) or a nearer
-    one (an occluder: the region continues behind it, as a forearm whose hand is behind the back).
-    Returns, per point, same-depth attachment, occlusion, and the summed grid offsets (du, dv) of the
-    same-depth neighbours. Only the grid around the points is built."""
-    c = ATTACH_CELLS
+@dataclass
+class BandGrid:
+    """The depth band on its sampling grid, built once per search: per cell, the depth of a non-skin
+    pixel (0: none) and of any pixel (inf: none); padded by ``ATTACH_CELLS`` all round."""
+
+    other: np.ndarray
+    near: np.ndarray
+    stride: int
+
+    @staticmethod
+    def of(band_u: np.ndarray, band_v: np.ndarray, band_z: np.ndarray, band_skin: np.ndarray,
+           shape: tuple[int, int], stride: int) -> BandGrid:
+        c = ATTACH_CELLS
+        gh, gw = -(-shape[0] // stride) + 2 * c, -(-shape[1] // stride) + 2 * c
+        bu, bv = band_u // stride + c, band_v // stride + c
+        other = np.zeros((gh, gw), dtype=np.float32)
+        ns = ~band_skin
+        other[bv[ns], bu[ns]] = band_z[ns]
+        near = np.full((gh, gw), np.inf, dtype=np.float32)
+        near[bv, bu] = band_z
+        return BandGrid(other, near, stride)
+
+
+def attached_points(u: np.ndarray, v: np.ndarray, z: np.ndarray,
+                    grid: BandGrid) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For each skin point (u, v, z) of a region: does the surface go on next to it (within
+    ``ATTACH_CELLS`` on the sampling grid) beyond what the region shows, and towards where? Either a
+    non-skin surface at the same depth (a sleeve, hair: the region continues in another colour) or a
+    nearer one (an occluder: the region continues behind it, as a forearm whose hand is behind the
+    back). Returns, per point, same-depth attachment, occlusion, the summed grid offsets (du, dv) of
+    the same-depth neighbours, and whether it lies on the outline (a grid cell within
+    ``ATTACH_CELLS`` holds none of the points)."""
+    c, stride = ATTACH_CELLS, grid.stride
     if u.size == 0:
-        return np.zeros(0, dtype=bool), np.zeros(0, dtype=bool), np.zeros((0, 2), np.float32)
-    g0u, g0v = int(u.min()) // stride - c, int(v.min()) // stride - c
-    gw, gh = int(u.max()) // stride - g0u + c + 1, int(v.max()) // stride - g0v + c + 1
-    bu, bv = band_u // stride - g0u, band_v // stride - g0v
-    sel = (bu >= 0) & (bu < gw) & (bv >= 0) & (bv < gh)
-    bu, bv, bz, bs = bu[sel], bv[sel], band_z[sel], band_skin[sel]
-    other = np.zeros((gh, gw), dtype=np.float32)  # depth of non-skin band pixels, 0 elsewhere
-    other[bv[~bs], bu[~bs]] = bz[~bs]
-    near = np.full((gh, gw), np.inf, dtype=np.float32)  # depth of any band pixel
-    near[bv, bu] = bz
-    gu, gv = u // stride - g0u, v // stride - g0v
-    same = np.zeros(u.shape, dtype=bool)
-    hidden = np.zeros(u.shape, dtype=bool)
-    off = np.zeros((u.size, 2), np.float32)
+        z0 = np.zeros(0, dtype=bool)
+        return z0, z0, np.zeros((0, 2), np.float32), z0
+    # The window of the grid around the region (padded coordinates: cell + c).
+    g0u, g0v = int(u.min()) // stride, int(v.min()) // stride
+    g1u, g1v = int(u.max()) // stride + 2 * c + 1, int(v.max()) // stride + 2 * c + 1
+    other = grid.other[g0v:g1v, g0u:g1u]
+    near = grid.near[g0v:g1v, g0u:g1u].copy()
+    gu, gv = u // stride - g0u + c, v // stride - g0v + c
+    near[gv, gu] = np.inf  # the region's own nearer part (the rim of a tilted palm) hides nothing of it
+    own = np.zeros(other.shape, dtype=np.uint8)
+    own[gv, gu] = 1
+    # Only the outline can touch anything: a cell of the region holds none of the band's other pixels.
+    outline = cv2.erode(own, np.ones((2 * c + 1, 2 * c + 1), np.uint8))[gv, gu] == 0
+    k = np.flatnonzero(outline)
+    ku, kv, kz = gu[k], gv[k], z[k]
+    k_same = np.zeros(k.size, dtype=bool)
+    k_hidden = np.zeros(k.size, dtype=bool)
+    k_off = np.zeros((k.size, 2), np.float32)
     for dv in range(-c, c + 1):
         for du in range(-c, c + 1):
             if du or dv:
-                n = other[gv + dv, gu + du]
-                hit = (n > 0) & (np.abs(n - z) < ATTACH_DEPTH_M)
-                same |= hit
-                off[hit] += (du, dv)
-                hidden |= near[gv + dv, gu + du] < z - OCCLUDER_M
-    return same, hidden, off
+                n = other[kv + dv, ku + du]
+                hit = (n > 0) & (np.abs(n - kz) < ATTACH_DEPTH_M)
+                k_same |= hit
+                k_off[hit] += (du, dv)
+                k_hidden |= near[kv + dv, ku + du] < kz - OCCLUDER_M
+    same = np.zeros(u.shape, dtype=bool)
+    hidden = np.zeros(u.shape, dtype=bool)
+    off = np.zeros((u.size, 2), np.float32)
+    same[k], hidden[k], off[k] = k_same, k_hidden, k_off
+    return same, hidden, off, outline
 
 
 def _region_graph(cl: Clusters, k: int) -> tuple[np.ndarray, csr_matrix]:
@@ -288,18 +357,40 @@ def shape_score(hyp: Hypothesis, cfg: HandConfig) -> float:
     return float(s_len * s_wid * s_thk)
 
 
-def _goes_on_at_both_ends(p: np.ndarray, goes_on: GoesOn) -> bool:
-    """Does a region continue beyond what was seen at both ends of its long axis (within 3 cm of
-    each), outwards at each?"""
+def _ends(p: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """The two ends of a region's long axis: the points within 3 cm of each, and its outward image
+    direction."""
     c = p.astype(np.float64).mean(axis=0)
     q = p.astype(np.float64) - c
     _, vecs = np.linalg.eigh(q.T @ q)
     axis = vecs[:, -1]
     s = q @ axis
     lo, hi = s <= s.min() + 0.03, s >= s.max() - 0.03
-    out_lo, out_hi = image_direction(c, -axis), image_direction(c, axis)
-    return bool(goes_on.beyond(np.flatnonzero(lo), out_lo).mean() > PIECE_END
-                and goes_on.beyond(np.flatnonzero(hi), out_hi).mean() > PIECE_END)
+    return (np.flatnonzero(lo), image_direction(c, -axis)), (np.flatnonzero(hi), image_direction(c, axis))
+
+
+def _goes_on_at_both_ends(p: np.ndarray, goes_on: GoesOn) -> bool:
+    """Does a region continue beyond what was seen at both ends of its long axis (within 3 cm of
+    each), outwards at each?"""
+    return all(goes_on.beyond(sel, out).mean() > PIECE_END for sel, out in _ends(p))
+
+
+def _hidden_at_an_end(p: np.ndarray, goes_on: GoesOn) -> bool:
+    """Is one end of a region's long axis hidden (a nearer surface, the image border): it may go on
+    behind, so what is seen is the least it measures."""
+    return any(goes_on.edge[sel].mean() > CONTINUES_MAX for sel, _ in _ends(p))
+
+
+def _embedded_fn(g: GoesOn | None, sel: np.ndarray,
+                 continues: Callable[[np.ndarray], GoesOn | np.ndarray] | None = None) -> Callable[[], bool]:
+    """Is the candidate of points ``sel`` embedded, asked when needed: of ``g`` (indices into it),
+    or, with no ``g`` yet, of ``continues(sel)`` (indices into the frame's skin points)."""
+    def ask() -> bool:
+        if g is not None:
+            return g.embedded(sel)
+        assert continues is not None
+        return GoesOn.of(continues(sel)).embedded(np.arange(sel.size))
+    return ask
 
 
 def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
@@ -315,11 +406,22 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
         idx = np.flatnonzero(cl.labels == k)
         whole = _hypothesis(idx, pts, u, v, shape, k, False, cfg, offset_m, band_m)
         if whole.size[0] <= cfg.max_size_m:
+            long_cut = whole.reason is None and whole.size[0] > CUT_MAX * cfg.max_size_m
             piece = whole.reason is None and whole.size[0] >= PIECE_MIN_M
-            if piece and _goes_on_at_both_ends(pts[idx], GoesOn.of(continues(idx))):
+            g = GoesOn.of(continues(idx)) if long_cut or piece else None
+            if whole.reason is None:
+                whole.embedded_fn = _embedded_fn(g, np.arange(idx.size)) if g is not None else \
+                    _embedded_fn(None, idx, continues)
+            if piece and g is not None and _goes_on_at_both_ends(pts[idx], g):
                 # A piece of a limb (a bare forearm between its cuff and a hand hidden behind the back):
                 # a hand has a free end.
                 whole.reason, whole.detail = "too big", "goes on at both ends: a piece of a limb"
+            elif long_cut and g is not None and _hidden_at_an_end(pts[idx], g):
+                # Hidden by a nearer surface at one end, like cut by the image border: a limb going
+                # behind a box is as long as what is seen and more.
+                whole.cut = True
+                whole.reason = "too big"
+                whole.detail = f"hidden at one end, and already {100 * whole.size[0]:.0f} cm long"
             out.append(whole)  # a hand, or flat, too wide or too small: judged whole
             continue
         # Longer than a hand: its extremities (a flat surface's are its corners, and flat again).
@@ -339,6 +441,7 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
             if sel.size < 8:
                 continue
             hyp = _hypothesis(sel, pts, u, v, shape, k, True, cfg, offset_m, band_m)
+            hyp.embedded_fn = _embedded_fn(g, np.flatnonzero(np.isin(vop, tip.voxels)))
             if hyp.reason is None and tip.width_behind_m > cfg.limb_width_m:
                 # The edge of a surface, not the end of a limb.
                 hyp.reason, hyp.detail = "too big", f"{100 * tip.width_behind_m:.0f} cm wide behind its tip"
@@ -347,4 +450,41 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
         if not found:
             whole.detail = f"{100 * whole.size[0]:.0f} x {100 * whole.size[1]:.0f} cm with no free end"
             out.append(whole)
+    return out
+
+
+SPLIT_REACH_M = 0.05  # a region comes this near a healthy skeleton's hand joint: the hand is in it
+
+
+def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
+                    hands: list[np.ndarray], shape: tuple[int, int], cfg: HandConfig, offset_m: float,
+                    band_m: tuple[float, float] = (0.0, np.inf)) -> list[Hypothesis]:
+    """Where a healthy skeleton puts a hand that no candidate stands for, the skin region that
+    reaches it (a hand merged with a skin-coloured sleeve or thigh into one region with no free
+    end) is split there: its points within half a hand's length of the joint are a candidate. The
+    hand joint says where along the region the hand is; the skin says where exactly."""
+    out: list[Hypothesis] = []
+    for h in hands:
+        h32 = np.asarray(h, dtype=np.float32)
+        if any(hy.reason is None and float(np.linalg.norm(hy.position - h)) < 0.5 * cfg.length_m for hy in hyps):
+            continue
+        d = np.linalg.norm(pts - h32, axis=1)
+        near = d < 0.5 * cfg.length_m
+        if not near.any() or float(d.min()) > SPLIT_REACH_M:
+            continue
+        region = int(np.bincount(cl.labels[near][cl.labels[near] >= 0], minlength=1).argmax()) \
+            if (cl.labels[near] >= 0).any() else -1
+        if region < 0:
+            continue
+        sel = np.flatnonzero(near & (cl.labels == region))
+        if sel.size < 8:
+            continue
+        hyp = _hypothesis(sel, pts, u, v, shape, region, True, cfg, offset_m, band_m)
+        if hyp.reason == "too big" and hyp.cut and hyp.size[0] <= cfg.max_size_m and hyp.size[1] <= cfg.max_width_m:
+            # Cut by the border but no longer than a hand, where the skeleton puts one: the fingers are
+            # what is cut off, not more arm.
+            hyp.reason = None
+        if hyp.reason is None:
+            hyp.detail = "split from a larger region at the skeleton's hand"
+        out.append(hyp)
     return out

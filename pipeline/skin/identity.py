@@ -13,7 +13,9 @@ The followed hand is a Kalman track (``track.HandTrack``). Each frame:
    row, or one that a healthy skeleton hand agrees with, is taken up.
 
 So an object or another person that shows up far from the followed hand has to earn it over several
-frames and can never take over in a one-frame jump; the original's "nearest the robot" choice is
+frames and can never take over in a one-frame jump; a candidate embedded in a same-depth surface
+(``Hypothesis.embedded``) can go on being the followed hand but never start or take over without
+a healthy skeleton hand agreeing; the original's "nearest the robot" choice is
 kept among the hands that did.
 """
 
@@ -75,9 +77,14 @@ class HandIdentity:
         elif valid:
             pos, cov = prediction
             gate = cfg.gate_m + 3.0 * float(np.sqrt(max(float(np.linalg.eigvalsh(cov).max()), 0.0)))
-            d = [float(np.linalg.norm(h.position - pos)) for h in valid]
+            # An embedded candidate (weaker evidence) continues the track only near the prediction
+            # itself: not within a gate grown while the hand was unseen (the stub of an arm beside
+            # the torso, after the hand went behind the back).
+            d = np.array([float(np.linalg.norm(h.position - pos)) for h in valid])
+            d[[not (dd <= cfg.gate_m or (dd <= gate and not h.embedded))
+               for dd, h in zip(d, valid, strict=True)]] = np.inf
             k = int(np.argmin(d))
-            if d[k] <= gate:
+            if np.isfinite(d[k]):
                 followed = valid[k]
                 followed.track, followed.confirmed = self.followed_id, True
 
@@ -102,7 +109,10 @@ class HandIdentity:
             best.seen_now = True
             h.track = best.id
             agree = any(float(np.linalg.norm(s - h.position)) <= AGREE_M for s in skeleton_hands)
-            h.confirmed = best.hits >= cfg.confirm_frames or (agree and best.hits >= cfg.acquire_frames)
+            # Embedded in a same-depth surface (a shirt's shade fold, a palm flat on the chest), only
+            # a healthy skeleton hand can vouch for it: it never earns the hand by persistence.
+            h.confirmed = ((best.hits >= cfg.confirm_frames and not h.embedded)
+                           or (agree and best.hits >= cfg.acquire_frames))
         for tid, tr in list(self.tentative.items()):
             if not tr.seen_now and covered(tr.position_m):  # type: ignore[operator]
                 tr.hits -= 1
@@ -135,7 +145,7 @@ class HandIdentity:
                 agree = any(float(np.linalg.norm(s - h.position)) <= AGREE_M for s in skeleton_hands)
                 # Cut by the image border, its size is unknown: it needs the skeleton or full confirmation.
                 need = cfg.confirm_frames if h.cut else cfg.acquire_frames
-                if agree or (tr_h is not None and tr_h.hits >= need):
+                if agree or (tr_h is not None and tr_h.hits >= need and not h.embedded):
                     ready.append(h)
             if ready:
                 return self._take(t, min(ready, key=dist), None, cfg)

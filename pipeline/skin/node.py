@@ -20,7 +20,16 @@ from pipeline.skin.depth import back_project, depth_candidates
 from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, head_shape
-from pipeline.skin.hypotheses import GoesOn, Hypothesis, attached_points, hypotheses, palm_centre, shape_score
+from pipeline.skin.hypotheses import (
+    BandGrid,
+    GoesOn,
+    Hypothesis,
+    attached_points,
+    hypotheses,
+    palm_centre,
+    shape_score,
+    skeleton_splits,
+)
 from pipeline.skin.identity import HandIdentity
 from pipeline.skin.track import HandTrack, search_region
 
@@ -28,7 +37,13 @@ J = {n: i for i, n in enumerate(JOINT_NAMES)}
 HEAD = J["head"]
 HANDS = (J["left_hand"], J["right_hand"])
 ARMS = tuple((J[f"{s}_shoulder"], J[f"{s}_elbow"], J[f"{s}_hand"]) for s in ("left", "right"))
+# Where the person's hands can be, along the depth: the upper body and the hips (not the legs: seen
+# from a high camera, the feet lie far beyond anything a hand reaches).
+BODY_MARGIN_M = 0.1  # a hand's surface lies within this of its joint, along the depth
+UPPER_BODY = np.array([J[n] for n in ("head", "neck", "torso", "left_shoulder", "right_shoulder", "left_elbow",
+                                      "right_elbow", "left_hand", "right_hand", "left_hip", "right_hip")])
 FACE_BOX_GROW = 0.15
+ON_HAND_M = 0.15  # a candidate this near a healthy skeleton's hand joint is that hand
 NEARER_HINT_M = 0.05
 FOREARM_M = 0.30  # when the tracker puts the hand on the elbow, the hand is within this of the elbow
 HEAD_BEHIND_FACE_M = 0.06  # a head's centre lies this far behind its visible face
@@ -71,6 +86,13 @@ class Arms:
                 d = float(np.linalg.norm(p - ha))
             best = min(best, d)
         return float(best)
+
+    def near_hand(self, pts: np.ndarray, radius_m: float) -> np.ndarray:
+        """Boolean (M,) mask of the points within ``radius_m`` of a believable hand joint."""
+        out = np.zeros(pts.shape[0], dtype=bool)
+        for h in self.hands:
+            out |= ~outside_head(pts, (float(h[0]), float(h[1]), float(h[2])), radius_m)
+        return out
 
     def on_forearm(self, p: np.ndarray) -> float | None:
         """Where along a forearm ``p`` lies, as a share of elbow -> hand (0 at the elbow), when it is
@@ -124,6 +146,7 @@ class SkinNode:
         self.heads = HeadTracks()
         self.calibrator = PersonCalibrator()
         self._frozen = FrozenJoints()
+        self._frozen_now: frozenset[int] = frozenset()  # this frame's frozen joints
         self._since_full = 0
         self._last_followed: tuple[np.ndarray, float] | None = None
 
@@ -161,7 +184,7 @@ class SkinNode:
         tracked and not frozen; with one arm missing or frozen, a hand could be at the end of that
         arm, so the skeleton cannot say where hands are not."""
         fresh = joints is not None and abs(frame.stamp_s - joints.stamp_s) <= cfg.selector.skeleton_max_age_s
-        frozen = self._frozen.update(joints if fresh else None, cfg.selector.frozen_frames)
+        frozen = self._frozen_now = self._frozen.update(joints if fresh else None, cfg.selector.frozen_frames)
         if not fresh or frozen:
             return None
         assert joints is not None
@@ -229,18 +252,25 @@ class SkinNode:
             return person_mask(px, people, sc.calibration.max_distance, sc.calibration.min_llr)
         return skin_mask(px, sc.color_space, sc, self.tuner.ranges(sc))
 
-    def _drop_behind_head(self, cfg: Config, joints: Joints | None, frame: Frame) -> np.ndarray | None:
-        """The followed person's head, for dropping skin behind it: the skeleton's, else the known
-        head nearest the robot."""
+    def _drop_behind_head(self, cfg: Config, joints: Joints | None,
+                          frame: Frame) -> tuple[np.ndarray, float, float] | None:
+        """The followed person's head, for dropping skin behind the person, with the depth span of
+        their upper body: the skeleton's (its tracked joints down to the hips, frozen ones left out:
+        leaning towards the robot, the face is well in front of the hands at rest), else the known
+        head nearest the robot (span: the head)."""
         if joints is not None and abs(frame.stamp_s - joints.stamp_s) <= cfg.face.head_max_age_s:
             h = joints.get(HEAD)
             if h is not None:
-                return np.asarray(h)
+                live = np.array([j for j in UPPER_BODY if j not in self._frozen_now], dtype=np.int64)
+                z = joints.positions_m[live, 2]
+                z = np.append(z[np.isfinite(z)], h[2])
+                return np.asarray(h), float(z.min()), float(z.max())
         tracks = self.heads.current(frame.stamp_s, cfg.face.head_max_age_s)
         if not tracks:
             return None
         robot = np.asarray(cfg.robot.camera_position_m)
-        return min(tracks, key=lambda t: float(np.linalg.norm(t.position_m - robot))).position_m
+        p = min(tracks, key=lambda t: float(np.linalg.norm(t.position_m - robot))).position_m
+        return p, float(p[2]), float(p[2])
 
     def _search(self, cfg: Config, frame: Frame, faces: FaceBoxes | None, joints: Joints | None,
                 arms: Arms | None, pred: tuple[np.ndarray, np.ndarray] | None,
@@ -278,19 +308,25 @@ class SkinNode:
 
         keep = np.ones(n_skin, dtype=bool)
         if cfg.face.remove_near_head:
+            # A head found by its shape alone is the weakest evidence: where a healthy skeleton puts a
+            # hand, the hand wins (a look-alike head on a box beside the hand must not erase it).
+            on_hand = arms.near_hand(pts, ON_HAND_M) if arms is not None else None
             for hd in heads:
-                keep &= outside_head(pts, tuple(hd.position_m), cfg.face.radius_m)
+                out = outside_head(pts, tuple(hd.position_m), cfg.face.radius_m)
+                keep &= out | on_hand if on_hand is not None and hd.source == "shape" else out
         behind = self._drop_behind_head(cfg, joints, frame) if cfg.face.drop_behind else None
         if behind is not None:
-            # The offered hand is on the robot's side of the face: not farther than the face from a
-            # camera beside the robot (the usual mount, and the default whenever the robot is not
-            # clearly beyond the face); beyond the face from a camera behind the person (the robot
-            # farther than the face + margin: another camera of several).
+            # The offered hand is on the robot's side of the person: not farther than their body
+            # (+ margin) from a camera beside the robot (the usual mount, and the default whenever the
+            # robot is not clearly beyond the face); not nearer than it from a camera behind the person
+            # (the robot farther than the face + margin: another camera of several).
+            head, z_near, z_far = behind
             margin = cfg.face.behind_margin_m
-            if cfg.robot.camera_position_m[2] > float(behind[2]) + margin:
-                keep &= pts[:, 2] >= behind[2] - margin
+            hz = float(head[2])
+            if cfg.robot.camera_position_m[2] > hz + margin:
+                keep &= pts[:, 2] >= min(hz - margin, z_near - BODY_MARGIN_M)
             else:
-                keep &= pts[:, 2] <= behind[2] + margin
+                keep &= pts[:, 2] <= max(hz + margin, z_far + BODY_MARGIN_M)
         removed = int(n_skin - keep.sum())
         pts, su, sv, sz = pts[keep], su[keep], sv[keep], sz[keep]
         if pts.shape[0] == 0:
@@ -303,14 +339,21 @@ class SkinNode:
         # Where a region goes on beyond what was seen: a non-skin surface at the same depth (sleeve,
         # hair), or the border of the image or of the search region.
         u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
+        grid: list[BandGrid] = []  # built on the first question, once per search
+
         def continues(idx: np.ndarray) -> GoesOn:
             pu, pv = su[idx], sv[idx]
             edge = (pu < u0 + 2 * stride) | (pu >= u1 - 2 * stride) | (pv < v0 + 2 * stride) | (pv >= v1 - 2 * stride)
-            same, hidden, off = attached_points(pu, pv, sz[idx], u, v, z, is_skin, frame.shape, stride)
-            return GoesOn(edge | hidden, same, off)
+            if not grid:
+                grid.append(BandGrid.of(u, v, z, is_skin, frame.shape, stride))
+            same, hidden, off, outline = attached_points(pu, pv, sz[idx], grid[0])
+            return GoesOn(edge | hidden, same, off, outline, hidden)
 
         hyps = hypotheses(pts, su, sv, cl, continues, frame.shape, cfg.hand, sc.palm_offset_m,
                           (sc.depth.near_m, sc.depth.far_m))
+        if arms is not None:
+            hyps += skeleton_splits(hyps, pts, su, sv, cl, arms.hands, frame.shape, cfg.hand, sc.palm_offset_m,
+                                    (sc.depth.near_m, sc.depth.far_m))
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
 
         def covered(p: np.ndarray) -> bool:
@@ -360,18 +403,18 @@ class SkinNode:
         for hyp in hyps:
             if hyp.reason not in (None, "too big"):
                 continue
+            # A candidate a healthy skeleton hand agrees with is that hand, whatever its shape.
+            on_hand = arms is not None and any(float(np.linalg.norm(hyp.position - a)) < ON_HAND_M for a in arms.hands)
             near_head = any(float(np.linalg.norm(hyp.position - t.position_m)) < cfg.face.radius_m
-                            for t in heads)
+                            and not (on_hand and t.source == "shape") for t in heads)
             if near_head and cfg.face.remove_near_head:
                 hyp.reason, hyp.detail = "face", "at a known head"
                 continue
             if face_boxes and float(in_boxes(su[hyp.idx], sv[hyp.idx], face_boxes).mean()) >= cfg.face.detector.overlap:
                 hyp.reason, hyp.detail = "face", "in a face detector box"
                 continue
-            # A candidate a healthy skeleton hand agrees with is that hand, whatever its shape. Else a
-            # face-sized one, even one already too big or going on at both ends (hair above, the neck
-            # below), is tested for a head: a head found is kept as a track and removed from then on.
-            on_hand = arms is not None and any(float(np.linalg.norm(hyp.position - a)) < 0.15 for a in arms.hands)
+            # Else a face-sized one, even one already too big or going on at both ends (hair above, the
+            # neck below), is tested for a head: a head found is kept as a track and removed from then on.
             if hf.enabled and not on_hand and 0.08 <= hyp.size[0] <= 0.34 and hyp.size[1] <= hf.max_width_m:
                 shape = head_shape(frame.depth_mm, frame.K, pts[hyp.idx].mean(axis=0).astype(np.float64),
                                    int(sv[hyp.idx].min()), hyp.surface_z, hf)

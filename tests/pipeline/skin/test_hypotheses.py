@@ -7,7 +7,16 @@ import pytest
 
 from pipeline.config import Config, HandConfig
 from pipeline.skin.clusters import euclidean_clusters
-from pipeline.skin.hypotheses import GoesOn, hypotheses, is_flat, principal, shape_score
+from pipeline.skin.hypotheses import (
+    BandGrid,
+    GoesOn,
+    attached_points,
+    hypotheses,
+    is_flat,
+    principal,
+    shape_score,
+    skeleton_splits,
+)
 from tests.pipeline.scenes import DARK_SKIN, LIGHT_SKIN, border_box, episode, errors_cm, run
 
 CFG = HandConfig()
@@ -147,3 +156,77 @@ def test_the_forearm_test_spares_the_hand_and_a_collapsed_arm() -> None:
     assert arms.on_forearm(el + 0.4 * (ha - el) + np.array([0.1, 0.0, 0.0])) is None  # beside the forearm
     collapsed = Arms([(sh, el, el + 0.01)], [])
     assert collapsed.on_forearm(el + np.array([0.0, 0.1, 0.0])) is None  # the tracker put the hand on the elbow
+
+
+def _limb(length_m: float, n: int = 2000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The visible half of a limb (radius 4 cm) along +x from x = 0, 1.5 m away; image u, v."""
+    rng = np.random.default_rng(2)
+    x = rng.uniform(0.0, length_m, n)
+    a = rng.uniform(-np.pi / 2, np.pi / 2, n)
+    pts = np.stack([x, 0.04 * np.sin(a), 1.5 - 0.04 * np.cos(a)], axis=1).astype(np.float32)
+    u = (525 * pts[:, 0] / pts[:, 2] + 320).astype(np.int64)
+    return pts, u, (525 * pts[:, 1] / pts[:, 2] + 240).astype(np.int64)
+
+
+def test_a_limb_hidden_at_one_end_is_as_long_as_seen_and_more() -> None:
+    # An upper arm whose elbow goes behind a box: 17 cm seen is more than a hand can show when cut.
+    pts, u, v = _limb(0.17)
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    hidden = GoesOn.of(pts[:, 0] < 0.015)
+
+    def judged(g: GoesOn) -> list:
+        return hypotheses(pts, u, v, cl, lambda i: GoesOn(g.edge[i], g.attached[i], g.offset[i]), (480, 640), CFG, 0.0)
+
+    [arm] = judged(hidden)
+    assert arm.reason == "too big" and "hidden at one end" in (arm.detail or "") and arm.cut
+    [free] = judged(GoesOn.of(np.zeros(len(pts), bool)))  # the same, free at both ends: hand-sized
+    assert free.reason is None
+    pts, u, v = _limb(0.10)  # a fist's length behind the same box edge stays a hand
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    [fist] = hypotheses(pts, u, v, cl, lambda i: GoesOn.of(pts[i, 0] < 0.015), (480, 640), CFG, 0.0)
+    assert fist.reason is None
+
+
+def test_a_surface_hides_what_lies_behind_it_but_not_its_own_far_side() -> None:
+    # A palm tilted steeply away from the camera: its far rim lies 6 cm behind its near part, which is
+    # no occluder of it; a box 20 cm nearer beside it is.
+    vv, uu = np.mgrid[100:140:2, 100:140:2]
+    u, v = uu.ravel(), vv.ravel()
+    z = (1.5 + 0.015 * (u - 100)).astype(np.float32)  # 6 cm between grid cells two apart
+    same, hidden, _, outline = attached_points(u, v, z, BandGrid.of(u, v, z, np.ones(u.size, bool), (480, 640), 2))
+    assert not hidden.any() and not same.any()
+    assert outline[(u == 100) | (v == 100)].all() and not outline[(u == 120) & (v == 120)].any()
+    bu, bv = np.concatenate([u, np.full(20, 142)]), np.concatenate([v, np.arange(100, 140, 2)])
+    bz = np.concatenate([z, np.full(20, 1.3, np.float32)])
+    _, hidden, _, _ = attached_points(u, v, z, BandGrid.of(bu, bv, bz, np.ones(bu.size, bool), (480, 640), 2))
+    assert hidden[u >= 138].all() and not hidden[u < 136].any()
+
+
+def test_a_hand_merged_into_a_longer_region_is_split_where_a_healthy_skeleton_puts_it() -> None:
+    # A 45 cm skin-coloured sleeve and hand, going on at both ends (the shoulder, the thigh beside the
+    # fingers): no free end, so no candidate; the skeleton's hand joint says where along it the hand is.
+    pts, u, v = _limb(0.45, 4000)
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    ends = GoesOn.of((pts[:, 0] < 0.02) | (pts[:, 0] > 0.43))
+    hyps = hypotheses(pts, u, v, cl, lambda i: GoesOn(ends.edge[i], ends.attached[i], ends.offset[i]), (480, 640),
+                      CFG, 0.0)
+    assert not [h for h in hyps if h.reason is None]
+    joint = np.array([0.39, 0.0, 1.52])
+    [split] = skeleton_splits(hyps, pts, u, v, cl, [joint], (480, 640), CFG, 0.0)
+    assert split.reason is None and np.linalg.norm(split.position[:2] - joint[:2]) < 0.03
+    assert split.size[0] <= CFG.length_m + 0.01
+    # A joint away from any skin (the hand hidden behind the back) splits nothing.
+    assert skeleton_splits(hyps, pts, u, v, cl, [np.array([0.2, 0.3, 1.5])], (480, 640), CFG, 0.0) == []
+
+
+def test_a_patch_whose_outline_is_a_surface_at_its_depth_is_embedded() -> None:
+    n = 40
+    outline = np.zeros(n, bool)
+    outline[:20] = True
+    attached = np.zeros(n, bool)
+    g = GoesOn(np.zeros(n, bool), attached, np.zeros((n, 2), np.float32), outline)
+    assert not g.embedded(np.arange(n))  # a hand in the air: nothing at its depth around it
+    attached[:6] = True  # ... whose wrist goes into a sleeve: a quarter of its outline
+    assert not g.embedded(np.arange(n))
+    attached[:16] = True  # a shade fold of a shirt: the shirt all round it
+    assert g.embedded(np.arange(n))

@@ -70,3 +70,42 @@ def test_when_the_followed_hand_is_not_seen_a_confirmed_one_waits_its_turn() -> 
            for k in range(CFG.confirm_frames)]
     assert got[0] is None  # one frame without the followed hand is no reason to change hands
     assert got[-1] is not None and np.allclose(got[-1].position, other)
+
+
+def test_an_embedded_candidate_never_starts_a_track_on_its_own_but_keeps_one() -> None:
+    def patch(p: tuple[float, float, float]) -> Hypothesis:
+        h = hyp(p)
+        h.embedded = True  # its outline is a surface at its depth: a shirt's shade fold
+        return h
+
+    ident = HandIdentity()
+    for k in range(10):  # however long it stays, persistence does not make it a hand
+        assert ident.choose(0.033 * k, [patch((0.0, 0.0, 1.5))], None, ROBOT, [], everywhere, CFG, 0.5) is None
+    # A healthy skeleton hand where it is vouches for it (a palm laid flat on the chest).
+    got = ident.choose(0.4, [patch((0.0, 0.0, 1.5))], None, ROBOT, [np.array([0.02, 0.0, 1.5])], everywhere, CFG, 0.5)
+    assert got is not None
+    # The followed hand that becomes embedded (it comes to rest on the chest) goes on being followed.
+    pred = (np.array([0.0, 0.0, 1.5]), COV)
+    assert ident.choose(0.433, [patch((0.005, 0.0, 1.5))], pred, ROBOT, [], everywhere, CFG, 0.5) is not None
+    # ... and an embedded newcomer nearer the robot never takes over from it.
+    for k in range(10):
+        got = ident.choose(0.466 + 0.033 * k, [patch((0.005, 0.0, 1.5)), patch((0.4, 0.35, 0.7))], pred, ROBOT, [],
+                           everywhere, CFG, 0.5)
+        assert got is not None and got.position[2] == 1.5
+
+
+def test_an_embedded_candidate_continues_the_track_only_near_its_prediction() -> None:
+    # The hand went behind the back: its prediction's uncertainty has grown (3 sigma = 30 cm). A free
+    # hand 20 cm from the prediction is still that hand; the stub of an arm embedded between its
+    # sleeve and the torso, 20 cm away, is not (only within the bare gate, 10 cm).
+    grown = (np.array([0.0, 0.0, 1.5]), np.eye(3) * 0.1**2)
+    for embedded, expected in ((False, True), (True, False)):
+        ident = HandIdentity()
+        ident.followed_id = 1
+        h = hyp((0.0, 0.2, 1.5))
+        h.embedded = embedded
+        got = ident.choose(0.0, [h], grown, ROBOT, [], everywhere, CFG, 0.5)
+        assert (got is not None) == expected
+    near = hyp((0.0, 0.05, 1.5))
+    near.embedded = True
+    assert HandIdentity().choose(0.0, [near], grown, ROBOT, [], everywhere, CFG, 0.5) is not None

@@ -39,12 +39,15 @@ def test_face_nearer_the_robot_than_the_hand_is_never_chosen(with_skeleton: bool
         if res.object_m is not None:
             assert np.linalg.norm(np.array(res.object_m) - frame.face_gt_m) > 0.15, i
     if not with_skeleton:
-        # Without the detector and the head finder (and no skeleton ever), the face would have been taken.
+        # Without the detector and the head finder (and no skeleton ever), the face is a hand-sized
+        # candidate no rule calls a face (only its outline, hair and neck at its depth, keeps it from
+        # starting a track on its own).
         off = apply_patch(cfg, {"face": {"detector": {"enabled": False}, "head": {"enabled": False}},
                                 "hand": {"acquire_frames": 1}})
         bare = dataclasses.replace(scene.render(0), skeleton_m=None)
         wrong = SkinNode().process(off, bare, SkeletonNode().process(off, bare))
-        assert wrong.object_m is not None and np.linalg.norm(np.array(wrong.object_m) - bare.face_gt_m) < 0.12
+        at_face = [c for c in wrong.candidates if np.linalg.norm(np.array(c.position_m) - bare.face_gt_m) < 0.12]
+        assert at_face and all(c.reason in (None, "new and unconfirmed") for c in at_face)
         # The head finder alone (no detector) removes it.
         alone = apply_patch(off, {"face": {"head": {"enabled": True}}})
         right = SkinNode().process(alone, bare, SkeletonNode().process(alone, bare))
@@ -160,3 +163,20 @@ def test_combined_space_needs_every_space_to_agree(space: str) -> None:
     assert both.tolist() == np.logical_and.reduce(list(each.values())).tolist()
     only_two = apply_patch(Config(), {"skin": {"color_space": "combined", "combined": ["ycbcr", "hsv"]}}).skin
     assert skin_mask(px, "combined", only_two).tolist() == (each["ycbcr"] & each["hsv"]).tolist()
+
+
+def test_a_person_leaning_towards_the_robot_keeps_the_hand_at_rest_behind_the_face() -> None:
+    # Random-suite episode 75 (suite seed 0): leaning towards the robot, the face 1.29 m from the
+    # camera, the hand at rest beside the hip 1.72 m: more than the 0.3 m margin behind the face, but
+    # within the skeleton's upper body. It is the hand nearest the robot; dropped as "behind the
+    # face" before, the other hand was followed all episode.
+    from pipeline.sources.episodes import Episode
+    from tests.pipeline.scenes import run
+
+    ep = Episode(0, 75)
+    on_it = []
+    for f, truth, res in run(ep, 20):
+        rest = truth.hands[1]
+        assert f.face_gt_m[2] + 0.3 < rest[2]  # the premise: it lies beyond the face's margin
+        on_it.append(res.object_m is not None and float(np.linalg.norm(np.asarray(res.object_m) - rest)) < 0.05)
+    assert np.mean(on_it) >= 0.8

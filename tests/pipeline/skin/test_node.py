@@ -51,7 +51,8 @@ def test_face_is_removed_even_when_it_is_nearest_the_robot(reach_frame: Frame) -
     no_removal = apply_patch(near_face, {"face": {"remove_near_head": False, "head": {"enabled": False}},
                                          "hand": {"acquire_frames": 1, "arm_gate_m": 5.0}})
     wrong = _run(no_removal, reach_frame)
-    assert wrong.object_m is not None and np.linalg.norm(np.array(wrong.object_m) - face) < 0.12
+    at_face = [c for c in wrong.candidates if np.linalg.norm(np.array(c.position_m) - face) < 0.12]
+    assert at_face and all(c.reason in (None, "new and unconfirmed") for c in at_face)
     right = _run(near_face, reach_frame)
     assert right.object_m is not None and np.linalg.norm(np.array(right.object_m) - face) > 0.3
 
@@ -91,3 +92,23 @@ def test_depth_holes_do_not_move_the_estimate(reach_frame: Frame) -> None:
     a, b = _run(cfg, reach_frame), _run(cfg, holed)
     assert a.object_m is not None and b.object_m is not None
     assert np.linalg.norm(np.array(a.object_m) - np.array(b.object_m)) < 0.01
+
+
+def test_a_head_found_by_shape_alone_never_erases_a_healthy_skeletons_hand(reach_frame: Frame) -> None:
+    # A look-alike "head" (a box's grain, a round fist seen from above) tracked by shape right where
+    # the hand is: with a healthy skeleton putting its hand there, the hand wins.
+    cfg = apply_patch(Config(), {"robot": {"position_m": [float(x) for x in reach_frame.hand_gt_m]}})
+
+    def with_false_head(frame: Frame, skeleton: bool):
+        node = SkinNode()
+        for k in range(2):  # seen twice: a shape head is removed from then on
+            node.heads.update(frame.hand_gt_m + np.array([0.03, 0.0, 0.0]), frame.stamp_s - 0.01 * k, "shape")
+        joints = SkeletonNode().process(cfg, frame) if skeleton else None
+        return node.process(cfg, frame, joints)
+
+    res = with_false_head(reach_frame, True)
+    assert res.object_m is not None and np.linalg.norm(np.array(res.object_m) - reach_frame.hand_gt_m) < 0.03
+    # Without the skeleton nothing vouches for the hand: the head track removes what lies at it.
+    bare = dataclasses.replace(reach_frame, skeleton_m=None)
+    res = with_false_head(bare, False)
+    assert res.object_m is None or np.linalg.norm(np.array(res.object_m) - reach_frame.hand_gt_m) > 0.1
