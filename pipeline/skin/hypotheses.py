@@ -130,6 +130,44 @@ def is_flat(size: np.ndarray, sd: np.ndarray, z_m: float, cfg: HandConfig) -> bo
     return thickness(sd, z_m) < cfg.flat_ratio * width_sd
 
 
+PLANES_SHARE = 0.85  # two planes this much of a wide candidate's points lie on: the faces of a box
+PLANE_TRIES = 48
+BOX_MAX_TOL_M = 0.01  # beyond this noise (about 1.6 m away) a fist's curvature no longer shows to a plane fit
+
+
+def _plane_inliers(p: np.ndarray, tol: float, rng: np.random.Generator) -> np.ndarray:
+    """Inliers of the plane (RANSAC over random point triplets, all at once) through most of ``p``."""
+    tri = p[rng.integers(0, p.shape[0], (PLANE_TRIES, 3))]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(n, axis=1)
+    ok = norm > 1e-9
+    if not ok.any():
+        return np.zeros(p.shape[0], dtype=bool)
+    n, tri = n[ok] / norm[ok, None], tri[ok]
+    sub = p[:: max(1, p.shape[0] // 400)]  # the planes are scored on a few hundred points
+    d = np.abs((sub[None, :, :] - tri[:, None, 0, :]) @ n[:, :, None])[..., 0]  # (tries, M)
+    best = int(np.argmax((d < tol).sum(axis=1)))
+    return np.abs((p - tri[best, 0]) @ n[best]) < tol
+
+
+def is_box(p: np.ndarray, z_m: float) -> bool:
+    """Do one or two planes hold nearly all of ``p`` (within the sensor's noise): the faces of a box
+    seen at a corner? A fist or a palm is curved: each plane holds a band of it. Judged only on
+    candidates wider than a palm (``FLAT_MIN_WIDTH_M``), as flatness is, and only where the sensor's
+    noise is small enough (``BOX_MAX_TOL_M``) for a plane fit to see a fist's curvature."""
+    tol = max(2.5 * depth_sigma_m(z_m), 0.005)
+    if p.shape[0] < 30 or tol > BOX_MAX_TOL_M:
+        return False
+    q = p.astype(np.float64)
+    rng = np.random.default_rng(p.shape[0])  # reproducible: the same points, the same verdict
+    first = _plane_inliers(q, tol, rng)
+    rest = q[~first]
+    held = int(first.sum())
+    if rest.shape[0] >= 3 and held < PLANES_SHARE * q.shape[0]:
+        held += int(_plane_inliers(rest, tol, rng).sum())
+    return held >= PLANES_SHARE * q.shape[0]
+
+
 @dataclass
 class GoesOn:
     """Where a region goes on beyond what was seen, per point: ``edge`` (the image or search-region
@@ -336,6 +374,8 @@ def _hypothesis(idx: np.ndarray, pts: np.ndarray, u: np.ndarray, v: np.ndarray, 
                      extremity, region)
     if is_flat(size, sd, z, cfg):
         hyp.reason, hyp.detail = "flat", f"{100 * hyp.thickness_m:.1f} cm thick over {100 * size[1]:.0f} cm"
+    elif size[1] >= FLAT_MIN_WIDTH_M and size[0] <= cfg.max_size_m and is_box(p, z):
+        hyp.reason, hyp.detail = "flat", f"{PLANES_SHARE:.0%} of it on one or two planes: the faces of a box"
     elif size[0] < cfg.min_size_m or size[1] < cfg.min_width_m:
         hyp.reason, hyp.detail = "too small", f"{100 * size[0]:.0f} x {100 * size[1]:.0f} cm"
     elif size[1] > cfg.max_width_m or size[0] > cfg.max_size_m:

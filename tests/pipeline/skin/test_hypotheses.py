@@ -12,6 +12,7 @@ from pipeline.skin.hypotheses import (
     GoesOn,
     attached_points,
     hypotheses,
+    is_box,
     is_flat,
     principal,
     shape_score,
@@ -230,3 +231,25 @@ def test_a_patch_whose_outline_is_a_surface_at_its_depth_is_embedded() -> None:
     assert not g.embedded(np.arange(n))
     attached[:16] = True  # a shade fold of a shirt: the shirt all round it
     assert g.embedded(np.arange(n))
+
+
+def test_a_box_seen_at_its_corner_is_two_planes_and_a_fist_is_not() -> None:
+    # A 15 cm skin-coloured box turned 45 degrees: two faces, thick as a whole (the flat test cannot
+    # see it), but every point on one of two planes. A fist and a curved palm are not.
+    rng = np.random.default_rng(3)
+    n = 1500
+    s, h = rng.uniform(0.0, 0.106, n), rng.uniform(-0.075, 0.075, n)
+    left = rng.random(n) < 0.5
+    box = np.stack([np.where(left, -s, s), h, 1.4 + s], axis=1) + rng.normal(0, 0.002, (n, 3))
+    size, _, sd = principal(box)
+    assert size[1] >= 0.12 and not is_flat(size, sd, 1.4, CFG)
+    assert is_box(box, 1.4)
+    th, ph = rng.uniform(-np.pi / 2, np.pi / 2, (2, n))
+    fist = np.stack([0.06 * np.sin(th) * np.cos(ph), 0.065 * np.sin(ph), 1.4 - 0.04 * np.cos(th) * np.cos(ph)], axis=1)
+    assert not is_box(fist + rng.normal(0, 0.002, (n, 3)), 1.4)
+    # ... and the whole chain: the box is "flat" (a box face), whatever its thickness.
+    u = (525 * box[:, 0] / box[:, 2] + 320).astype(np.int64)
+    v = (525 * box[:, 1] / box[:, 2] + 240).astype(np.int64)
+    cl = euclidean_clusters(box.astype(np.float32), 0.015, 0.03, 30, 100_000)
+    [hyp] = hypotheses(box.astype(np.float32), u, v, cl, lambda i: np.zeros(i.size, bool), (480, 640), CFG, 0.0)
+    assert hyp.reason == "flat" and "box" in (hyp.detail or "")
