@@ -17,10 +17,12 @@ A skin region (a Euclidean cluster of skin points) is not yet a hand:
 - a region hidden at one end (by a nearer surface, or the image border) is as long as what is seen
   and more: one already 60 % of a hand's length there is more than a hand (an upper arm going
   behind a box); a region's own nearer part (the rim of a tilted palm) hides nothing of it;
-- a candidate whose outline is mostly a non-skin surface at its depth (``GoesOn.embedded``: a
-  shirt's shade fold, a face between hair and neck, a palm laid flat on the chest) is marked: the
-  identity step lets it go on being the followed hand but never start or take over a track unless
-  a healthy skeleton hand vouches for it;
+- one wider than a palm that one or two planes hold (``is_box``: a box seen at its corner, thick
+  as a whole) is flat too, where the sensor's noise is small enough to see a fist's curvature;
+- a candidate whose outline is mostly a non-skin surface at its depth or a nearer one
+  (``GoesOn.embedded``: a shirt's shade fold, a face between hair and neck, a palm laid flat on the
+  chest) is marked: the identity step lets it go on being the followed hand (within the bare gate)
+  but never start or take over a track unless a healthy skeleton hand vouches for it;
 - where a healthy skeleton puts a hand that no candidate stands for, the region reaching it is split
   there (``skeleton_splits``): the hand merged with a skin-coloured sleeve or thigh.
 
@@ -397,7 +399,10 @@ def shape_score(hyp: Hypothesis, cfg: HandConfig) -> float:
     return float(s_len * s_wid * s_thk)
 
 
-def _ends(p: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+Ends = tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+def _ends(p: np.ndarray) -> Ends:
     """The two ends of a region's long axis: the points within 3 cm of each, and its outward image
     direction."""
     c = p.astype(np.float64).mean(axis=0)
@@ -409,16 +414,16 @@ def _ends(p: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarra
     return (np.flatnonzero(lo), image_direction(c, -axis)), (np.flatnonzero(hi), image_direction(c, axis))
 
 
-def _goes_on_at_both_ends(p: np.ndarray, goes_on: GoesOn) -> bool:
-    """Does a region continue beyond what was seen at both ends of its long axis (within 3 cm of
-    each), outwards at each?"""
-    return all(goes_on.beyond(sel, out).mean() > PIECE_END for sel, out in _ends(p))
+def _goes_on_at_both_ends(ends: Ends, goes_on: GoesOn) -> bool:
+    """Does a region continue beyond what was seen at both ends of its long axis (``_ends``),
+    outwards at each?"""
+    return all(goes_on.beyond(sel, out).mean() > PIECE_END for sel, out in ends)
 
 
-def _hidden_at_an_end(p: np.ndarray, goes_on: GoesOn) -> bool:
-    """Is one end of a region's long axis hidden (a nearer surface, the image border): it may go on
-    behind, so what is seen is the least it measures."""
-    return any(goes_on.edge[sel].mean() > CONTINUES_MAX for sel, _ in _ends(p))
+def _hidden_at_an_end(ends: Ends, goes_on: GoesOn) -> bool:
+    """Is one end of a region's long axis hidden (a nearer surface, the image or search-region
+    border): it may go on behind, so what is seen is the least it measures."""
+    return any(goes_on.edge[sel].mean() > CONTINUES_MAX for sel, _ in ends)
 
 
 def _embedded_fn(g: GoesOn | None, sel: np.ndarray,
@@ -449,14 +454,15 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
             long_cut = whole.reason is None and whole.size[0] > CUT_MAX * cfg.max_size_m
             piece = whole.reason is None and whole.size[0] >= PIECE_MIN_M
             g = GoesOn.of(continues(idx)) if long_cut or piece else None
+            ends = _ends(pts[idx]) if g is not None else None
             if whole.reason is None:
                 whole.embedded_fn = _embedded_fn(g, np.arange(idx.size)) if g is not None else \
                     _embedded_fn(None, idx, continues)
-            if piece and g is not None and _goes_on_at_both_ends(pts[idx], g):
+            if piece and g is not None and ends is not None and _goes_on_at_both_ends(ends, g):
                 # A piece of a limb (a bare forearm between its cuff and a hand hidden behind the back):
                 # a hand has a free end.
                 whole.reason, whole.detail = "too big", "goes on at both ends: a piece of a limb"
-            elif long_cut and g is not None and _hidden_at_an_end(pts[idx], g):
+            elif long_cut and g is not None and ends is not None and _hidden_at_an_end(ends, g):
                 # Hidden by a nearer surface at one end, like cut by the image border: a limb going
                 # behind a box is as long as what is seen and more.
                 whole.cut = True
@@ -505,17 +511,15 @@ def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: n
     hand joint says where along the region the hand is; the skin says where exactly."""
     out: list[Hypothesis] = []
     for h in hands:
-        h32 = np.asarray(h, dtype=np.float32)
         if any(hy.reason is None and float(np.linalg.norm(hy.position - h)) < 0.5 * cfg.length_m for hy in hyps):
             continue
-        d = np.linalg.norm(pts - h32, axis=1)
+        d = np.linalg.norm(pts - np.asarray(h, dtype=np.float32), axis=1)
         near = d < 0.5 * cfg.length_m
-        if not near.any() or float(d.min()) > SPLIT_REACH_M:
+        labels = cl.labels[near]
+        labels = labels[labels >= 0]
+        if labels.size == 0 or float(d.min()) > SPLIT_REACH_M:
             continue
-        region = int(np.bincount(cl.labels[near][cl.labels[near] >= 0], minlength=1).argmax()) \
-            if (cl.labels[near] >= 0).any() else -1
-        if region < 0:
-            continue
+        region = int(np.bincount(labels).argmax())  # the region that most of the hand's reach holds
         sel = np.flatnonzero(near & (cl.labels == region))
         if sel.size < 8:
             continue

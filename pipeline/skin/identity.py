@@ -13,10 +13,10 @@ The followed hand is a Kalman track (``track.HandTrack``). Each frame:
    row, or one that a healthy skeleton hand agrees with, is taken up.
 
 So an object or another person that shows up far from the followed hand has to earn it over several
-frames and can never take over in a one-frame jump; a candidate embedded in a same-depth surface
-(``Hypothesis.embedded``) can go on being the followed hand but never start or take over without
-a healthy skeleton hand agreeing; the original's "nearest the robot" choice is
-kept among the hands that did.
+frames and can never take over in a one-frame jump; a candidate embedded in a surface at its depth
+or a nearer one (``Hypothesis.embedded``) can go on being the followed hand (within the bare gate)
+but never start or take over without a healthy skeleton hand agreeing; the original's "nearest the
+robot" choice is kept among the hands that did.
 """
 
 from __future__ import annotations
@@ -31,6 +31,11 @@ from pipeline.skin.hypotheses import Hypothesis
 
 TENTATIVE_GATE_M = 0.15
 AGREE_M = 0.10  # a skeleton hand this close to a candidate agrees with it
+
+
+def _agrees(h: Hypothesis, skeleton_hands: Sequence[np.ndarray]) -> bool:
+    """Does a healthy skeleton hand agree with candidate ``h``?"""
+    return any(float(np.linalg.norm(s - h.position)) <= AGREE_M for s in skeleton_hands)
 
 
 @dataclass
@@ -80,12 +85,10 @@ class HandIdentity:
             # An embedded candidate (weaker evidence) continues the track only near the prediction
             # itself: not within a gate grown while the hand was unseen (the stub of an arm beside
             # the torso, after the hand went behind the back).
-            d = np.array([float(np.linalg.norm(h.position - pos)) for h in valid])
-            d[[not (dd <= cfg.gate_m or (dd <= gate and not h.embedded))
-               for dd, h in zip(d, valid, strict=True)]] = np.inf
-            k = int(np.argmin(d))
-            if np.isfinite(d[k]):
-                followed = valid[k]
+            dist_h = [(float(np.linalg.norm(h.position - pos)), h) for h in valid]
+            inside = [(dd, h) for dd, h in dist_h if dd <= cfg.gate_m or (dd <= gate and not h.embedded)]
+            if inside:
+                followed = min(inside, key=lambda x: x[0])[1]
                 followed.track, followed.confirmed = self.followed_id, True
 
         # Everything else: tentative tracks.
@@ -108,7 +111,7 @@ class HandIdentity:
                 best.position_m, best.last_t, best.hits = h.position.copy(), t, best.hits + 1
             best.seen_now = True
             h.track = best.id
-            agree = any(float(np.linalg.norm(s - h.position)) <= AGREE_M for s in skeleton_hands)
+            agree = _agrees(h, skeleton_hands)
             # Embedded in a same-depth surface (a shirt's shade fold, a palm flat on the chest), only
             # a healthy skeleton hand can vouch for it: it never earns the hand by persistence.
             h.confirmed = ((best.hits >= cfg.confirm_frames and not h.embedded)
@@ -133,8 +136,7 @@ class HandIdentity:
             # The followed hand is not seen: after as many searches as a new hand needs to be confirmed
             # (at once if a healthy skeleton hand agrees), a confirmed one takes over.
             self.misses += 1
-            agreed = [h for h in confirmed if any(float(np.linalg.norm(s - h.position)) <= AGREE_M
-                                                  for s in skeleton_hands)]
+            agreed = [h for h in confirmed if _agrees(h, skeleton_hands)]
             pool = agreed if self.misses < cfg.confirm_frames else confirmed
             if pool:
                 return self._take(t, min(pool, key=dist), None, cfg)
@@ -142,7 +144,7 @@ class HandIdentity:
             ready = []
             for h in others:
                 tr_h = self.tentative.get(h.track if h.track is not None else -1)
-                agree = any(float(np.linalg.norm(s - h.position)) <= AGREE_M for s in skeleton_hands)
+                agree = _agrees(h, skeleton_hands)
                 # Cut by the image border, its size is unknown: it needs the skeleton or full confirmation.
                 need = cfg.confirm_frames if h.cut else cfg.acquire_frames
                 if agree or (tr_h is not None and tr_h.hits >= need and not h.embedded):

@@ -337,7 +337,7 @@ class SkinNode:
         if cl.count == 0:
             return empty(f"no skin cluster of {cc.min_points}-{cc.max_points} points", n_depth, n_skin, removed)
         # Where a region goes on beyond what was seen: a non-skin surface at the same depth (sleeve,
-        # hair), or the border of the image or of the search region.
+        # hair), a nearer one hiding it, or the border of the image or of the search region.
         u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
         grid: list[BandGrid] = []  # built on the first question, once per search
 
@@ -404,7 +404,7 @@ class SkinNode:
             if hyp.reason not in (None, "too big"):
                 continue
             # A candidate a healthy skeleton hand agrees with is that hand, whatever its shape.
-            on_hand = arms is not None and any(float(np.linalg.norm(hyp.position - a)) < ON_HAND_M for a in arms.hands)
+            on_hand = arms is not None and bool(arms.near_hand(hyp.position[None, :], ON_HAND_M)[0])
             near_head = any(float(np.linalg.norm(hyp.position - t.position_m)) < cfg.face.radius_m
                             and not (on_hand and t.source == "shape") for t in heads)
             if near_head and cfg.face.remove_near_head:
