@@ -58,6 +58,7 @@ FLAT_MIN_WIDTH_M = 0.12  # narrower than this, a flat surface may be a palm: fla
 BEYOND_COS = 0.3  # a neighbour lies beyond an end when its direction is within ~70 degrees of outward
 EMBEDDED_MIN = 0.6  # a candidate whose outline is more than this a surface at its depth or nearer is embedded
 EMBEDDED_DETAIL = "its outline is a surface at its depth: only a healthy skeleton hand can vouch for it"
+PIECE_DETAIL = "it goes on at both ends (no free end): only a healthy skeleton hand can vouch for it"
 
 
 def depth_sigma_m(z_m: float) -> float:
@@ -87,15 +88,16 @@ class Hypothesis:
     arm_distance_m: float | None = None
     # Its outline is a surface at its depth or nearer: it may go on being followed, never start a
     # track. Asked only when the identity step needs it (``embedded_fn``, measured then).
-    embedded_fn: Callable[[], bool] | None = None
+    embedded_fn: Callable[[], str | None] | None = None  # why it is embedded (None: it is not)
     _embedded: bool | None = None
 
     @property
     def embedded(self) -> bool:
         if self._embedded is None:
-            self._embedded = bool(self.embedded_fn()) if self.embedded_fn is not None else False
-            if self._embedded and self.reason is None and self.detail is None:
-                self.detail = EMBEDDED_DETAIL
+            why = self.embedded_fn() if self.embedded_fn is not None else None
+            self._embedded = why is not None
+            if why is not None and self.reason is None and self.detail is None:
+                self.detail = why
         return self._embedded
 
     @embedded.setter
@@ -427,14 +429,20 @@ def _hidden_at_an_end(ends: Ends, goes_on: GoesOn) -> bool:
 
 
 def _embedded_fn(g: GoesOn | None, sel: np.ndarray,
-                 continues: Callable[[np.ndarray], GoesOn | np.ndarray] | None = None) -> Callable[[], bool]:
+                 continues: Callable[[np.ndarray], GoesOn | np.ndarray] | None = None,
+                 ends: Callable[[], Ends] | None = None) -> Callable[[], str | None]:
     """Is the candidate of points ``sel`` embedded, asked when needed: of ``g`` (indices into it),
-    or, with no ``g`` yet, of ``continues(sel)`` (indices into the frame's skin points)."""
-    def ask() -> bool:
-        if g is not None:
-            return g.embedded(sel)
-        assert continues is not None
-        return GoesOn.of(continues(sel)).embedded(np.arange(sel.size))
+    or, with no ``g`` yet, of ``continues(sel)`` (indices into the frame's skin points). With
+    ``ends`` (a whole region's, indices into ``sel``), one that goes on at both ends of its long
+    axis is embedded too: a short piece of a limb (the upper arm between its sleeve and where it
+    goes behind the back) has no free end."""
+    def ask() -> str | None:
+        gg, s = (g, sel) if g is not None else (GoesOn.of(continues(sel)), np.arange(sel.size))  # type: ignore[misc]
+        if gg.embedded(s):
+            return EMBEDDED_DETAIL
+        if ends is not None and _goes_on_at_both_ends(ends(), gg):
+            return PIECE_DETAIL
+        return None
     return ask
 
 
@@ -456,8 +464,10 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
             g = GoesOn.of(continues(idx)) if long_cut or piece else None
             ends = _ends(pts[idx]) if g is not None else None
             if whole.reason is None:
-                whole.embedded_fn = _embedded_fn(g, np.arange(idx.size)) if g is not None else \
-                    _embedded_fn(None, idx, continues)
+                def whole_ends(p: np.ndarray = pts[idx], e: Ends | None = ends) -> Ends:
+                    return e if e is not None else _ends(p)
+                whole.embedded_fn = _embedded_fn(g, np.arange(idx.size), ends=whole_ends) if g is not None else \
+                    _embedded_fn(None, idx, continues, ends=whole_ends)
             if piece and g is not None and ends is not None and _goes_on_at_both_ends(ends, g):
                 # A piece of a limb (a bare forearm between its cuff and a hand hidden behind the back):
                 # a hand has a free end.

@@ -13,10 +13,12 @@ The followed hand is a Kalman track (``track.HandTrack``). Each frame:
    row, or one that a healthy skeleton hand agrees with, is taken up.
 
 So an object or another person that shows up far from the followed hand has to earn it over several
-frames and can never take over in a one-frame jump; a candidate embedded in a surface at its depth
-or a nearer one (``Hypothesis.embedded``) can go on being the followed hand (within the bare gate)
-but never start or take over without a healthy skeleton hand agreeing; the original's "nearest the
-robot" choice is kept among the hands that did.
+frames and can never take over in a one-frame jump; what a healthy skeleton put away from both arms
+(``DENIED``) stays no hand once the skeleton is lost or frozen, as long as it has not moved (its
+image box and depth, ``Denial``): it neither continues, starts nor takes over a track; a candidate
+embedded in a surface at its depth or a nearer one (``Hypothesis.embedded``) can go on being the
+followed hand (within the bare gate) but never start or take over without a healthy skeleton hand
+agreeing; the original's "nearest the robot" choice is kept among the hands that did.
 """
 
 from __future__ import annotations
@@ -30,7 +32,35 @@ from pipeline.config import HandConfig
 from pipeline.skin.hypotheses import Hypothesis
 
 TENTATIVE_GATE_M = 0.15
+FOREARM_M = 0.35  # elbow to hand: two candidates of one skin region this close are one limb
 AGREE_M = 0.10  # a skeleton hand this close to a candidate agrees with it
+# What a healthy skeleton said of a candidate still holds once it is lost or frozen, as long as the
+# candidate has not moved: a box it put away from both arms stays no hand (a hand that comes nearer
+# moves). "Not moved": its image box overlaps the one judged by SAME_IOU and its depth is within
+# STILL_M (the box, not the centroid: a hand passing in front of the box moves its centroid).
+SAME_IOU = 0.5
+STILL_M = 0.05
+DENIAL_KEEP_S = 2.0  # a verdict not matched for this long is forgotten
+DENIED = ("not on an arm", "on the forearm")  # the skeleton's verdicts
+DENIED_DETAIL = "a healthy skeleton said it is no hand, and it has not moved since"
+
+
+@dataclass
+class Denial:
+    """A healthy skeleton's "no hand" on a candidate: where it was (image box, depth) and when last seen."""
+
+    bbox: tuple[int, int, int, int]
+    z_m: float
+    last_t: float
+
+    def same(self, h: Hypothesis) -> bool:
+        a, b = self.bbox, h.bbox
+        iw = min(a[2], b[2]) - max(a[0], b[0]) + 1
+        ih = min(a[3], b[3]) - max(a[1], b[1]) + 1
+        if iw <= 0 or ih <= 0 or abs(h.surface_z - self.z_m) >= STILL_M:
+            return False
+        area = (a[2] - a[0] + 1) * (a[3] - a[1] + 1) + (b[2] - b[0] + 1) * (b[3] - b[1] + 1)
+        return iw * ih / (area - iw * ih) >= SAME_IOU
 
 
 def _agrees(h: Hypothesis, skeleton_hands: Sequence[np.ndarray]) -> bool:
@@ -45,6 +75,10 @@ class Tentative:
     last_t: float
     hits: int = 1
     seen_now: bool = True
+    denied: bool = False  # last seen as what a healthy skeleton said is no hand (``Denial``)
+
+    def update(self, position_m: np.ndarray, t: float) -> None:
+        self.position_m, self.last_t, self.hits = position_m.copy(), t, self.hits + 1
 
 
 class HandIdentity:
@@ -55,16 +89,37 @@ class HandIdentity:
         self.tentative: dict[int, Tentative] = {}
         self.switched = False  # the last choice started a new followed hand (the Kalman track restarts)
         self.misses = 0  # searches in a row that did not see the followed hand
+        self.denials: list[Denial] = []  # the skeleton's verdicts that still hold
         self._next = 1
 
     def reset(self) -> None:
         self.followed_id = None
         self.tentative = {}
+        self.denials = []
         self.misses = 0
 
     def _new_id(self) -> int:
         self._next += 1
         return self._next - 1
+
+    def _denied(self, t: float, hyps: Sequence[Hypothesis]) -> set[int]:
+        """Record this frame's skeleton verdicts; the ``id`` of every valid candidate that one still
+        holds for (it has not moved since)."""
+        out: set[int] = set()
+        for h in hyps:
+            if h.reason in DENIED or h.reason is None:
+                d = next((d for d in self.denials if d.same(h)), None)
+                if h.reason in DENIED:
+                    if d is None:
+                        self.denials.append(Denial(h.bbox, h.surface_z, t))
+                    else:
+                        d.bbox, d.z_m, d.last_t = h.bbox, h.surface_z, t
+                elif d is not None:
+                    d.last_t = t
+                    out.add(id(h))
+                    h.detail = h.detail or DENIED_DETAIL
+        self.denials = [d for d in self.denials if t - d.last_t <= DENIAL_KEEP_S]
+        return out
 
     def choose(self, t: float, hyps: Sequence[Hypothesis], prediction: tuple[np.ndarray, np.ndarray] | None,
                robot_m: np.ndarray, skeleton_hands: Sequence[np.ndarray], covered: object, cfg: HandConfig,
@@ -77,6 +132,7 @@ class HandIdentity:
         valid = [h for h in hyps if h.reason is None]
         self.switched = False
         followed: Hypothesis | None = None
+        denied = self._denied(t, hyps)
         if prediction is None:
             self.followed_id = None
         elif valid:
@@ -85,7 +141,8 @@ class HandIdentity:
             # An embedded candidate (weaker evidence) continues the track only near the prediction
             # itself: not within a gate grown while the hand was unseen (the stub of an arm beside
             # the torso, after the hand went behind the back).
-            dist_h = [(float(np.linalg.norm(h.position - pos)), h) for h in valid]
+            # What a healthy skeleton said is no hand does not become the hand by drifting onto it.
+            dist_h = [(float(np.linalg.norm(h.position - pos)), h) for h in valid if id(h) not in denied]
             inside = [(dd, h) for dd, h in dist_h if dd <= cfg.gate_m or (dd <= gate and not h.embedded)]
             if inside:
                 followed = min(inside, key=lambda x: x[0])[1]
@@ -108,13 +165,15 @@ class HandIdentity:
                 self.tentative[best.id] = best
             else:
                 del free[best.id]
-                best.position_m, best.last_t, best.hits = h.position.copy(), t, best.hits + 1
+                best.update(h.position, t)
             best.seen_now = True
+            best.denied = id(h) in denied
             h.track = best.id
             agree = _agrees(h, skeleton_hands)
             # Embedded in a same-depth surface (a shirt's shade fold, a palm flat on the chest), only
             # a healthy skeleton hand can vouch for it: it never earns the hand by persistence.
-            h.confirmed = ((best.hits >= cfg.confirm_frames and not h.embedded)
+            # Nor does one a healthy skeleton said is no hand, not moved since (the skeleton now lost).
+            h.confirmed = ((best.hits >= cfg.confirm_frames and not h.embedded and id(h) not in denied)
                            or (agree and best.hits >= cfg.acquire_frames))
         for tid, tr in list(self.tentative.items()):
             if not tr.seen_now and covered(tr.position_m):  # type: ignore[operator]
@@ -128,7 +187,10 @@ class HandIdentity:
         confirmed = [h for h in others if h.confirmed]
         if followed is not None:
             self.misses = 0
-            nearer = [h for h in confirmed if dist(h) < dist(followed) - cfg.switch_margin_m]
+            # The other hand came nearer: not another part of the followed hand's own limb (the elbow
+            # of its bare arm: the same skin region, within a forearm of it), which is seen.
+            nearer = [h for h in confirmed if dist(h) < dist(followed) - cfg.switch_margin_m
+                      and not self._same_limb(h, followed)]
             if nearer:
                 return self._take(t, min(nearer, key=dist), followed, cfg)
             return followed
@@ -147,17 +209,22 @@ class HandIdentity:
                 agree = _agrees(h, skeleton_hands)
                 # Cut by the image border, its size is unknown: it needs the skeleton or full confirmation.
                 need = cfg.confirm_frames if h.cut else cfg.acquire_frames
-                if agree or (tr_h is not None and tr_h.hits >= need and not h.embedded):
+                if agree or (tr_h is not None and tr_h.hits >= need and not h.embedded
+                                           and id(h) not in denied):
                     ready.append(h)
             if ready:
                 return self._take(t, min(ready, key=dist), None, cfg)
         return None
 
+    @staticmethod
+    def _same_limb(h: Hypothesis, followed: Hypothesis) -> bool:
+        return h.region == followed.region and float(np.linalg.norm(h.position - followed.position)) < FOREARM_M
+
     def nearer_pending(self, t: float, followed_m: np.ndarray, robot_m: np.ndarray, cfg: HandConfig) -> bool:
         """Is a candidate seen lately nearer the robot than the followed hand, and not yet confirmed?
         Then it is worth searching the whole frame until it is (or it goes away)."""
         limit = float(np.linalg.norm(followed_m - robot_m)) - cfg.switch_margin_m
-        return any(t - tr.last_t <= 0.3 and float(np.linalg.norm(tr.position_m - robot_m)) < limit
+        return any(t - tr.last_t <= 0.3 and not tr.denied and float(np.linalg.norm(tr.position_m - robot_m)) < limit
                    for tr in self.tentative.values())
 
     def _take(self, t: float, h: Hypothesis, old: Hypothesis | None, cfg: HandConfig) -> Hypothesis:

@@ -13,9 +13,11 @@ ROBOT = np.array([0.5, 0.4, 0.5])
 COV = np.eye(3) * 0.01**2
 
 
-def hyp(p: tuple[float, float, float]) -> Hypothesis:
+def hyp(p: tuple[float, float, float], region: int | None = None) -> Hypothesis:
+    """A candidate at ``p``; its own skin region unless ``region`` is given."""
+    r = region if region is not None else abs(hash(p)) % 10**6
     return Hypothesis(np.arange(10), np.asarray(p, float), p[2], np.array([0.1, 0.07, 0.03]), 0.01, 0.02,
-                      (0, 0, 10, 10), False, False, 0)
+                      (0, 0, 10, 10), False, False, r)
 
 
 def everywhere(_: np.ndarray) -> bool:
@@ -109,3 +111,69 @@ def test_an_embedded_candidate_continues_the_track_only_near_its_prediction() ->
     near = hyp((0.0, 0.05, 1.5))
     near.embedded = True
     assert HandIdentity().choose(0.0, [near], grown, ROBOT, [], everywhere, CFG, 0.5) is not None
+
+
+def boxed(p: tuple[float, float, float], bbox: tuple[int, int, int, int], reason: str | None = None) -> Hypothesis:
+    h = hyp(p)
+    h.bbox, h.reason = bbox, reason
+    return h
+
+
+def test_what_a_healthy_skeleton_denied_stays_no_hand_after_it_is_lost() -> None:
+    """A hand-shaped box nearer the robot, "not on an arm" while the skeleton was healthy: once the
+    skeleton is lost it neither takes over nor gets the track by the hand drifting past it, as long
+    as it has not moved (its image box, not its centroid, which a hand passing in front moves)."""
+    hand, box = np.array([0.0, 0.0, 1.5]), (0.3, 0.3, 1.0)
+    box_px = (300, 300, 370, 390)
+
+    def run(skeleton_said: bool) -> list[tuple[float, ...]]:
+        ident, pred, picks = HandIdentity(), None, []
+        for k in range(20):
+            t = k * 0.033
+            verdict = "not on an arm" if skeleton_said and k < 5 else None  # the skeleton is lost at k = 5
+            jitter = (0.3, 0.3 + 0.01 * (k % 3), 1.0)  # the box's centroid wanders; its image box does not
+            hyps = [boxed(tuple(hand), (100, 100, 130, 130)), boxed(jitter if k else box, box_px, verdict)]
+            got = ident.choose(t, hyps, None if pred is None else (pred, COV), ROBOT, [], everywhere, CFG, 0.5)
+            pred = None if got is None else got.position
+            if got is not None:
+                picks.append(tuple(np.round(got.position, 1)))
+        return picks
+
+    assert set(run(skeleton_said=True)) == {tuple(np.round(hand, 1))}
+    # The control: with no verdict, the box nearer the robot is taken (the original's rule).
+    assert (0.3, 0.3, 1.0) in run(skeleton_said=False)
+
+
+def test_a_denied_candidate_that_moves_is_judged_afresh() -> None:
+    ident = HandIdentity()
+    first = boxed((0.3, 0.3, 1.0), (300, 300, 370, 390), "not on an arm")
+    ident.choose(0.0, [first], None, ROBOT, [], everywhere, CFG, 0.5)
+    moved = boxed((0.1, 0.1, 1.0), (200, 200, 270, 290))  # somewhere else now: a hand that came nearer
+    ident.choose(0.033, [moved], None, ROBOT, [], everywhere, CFG, 0.5)
+    got = ident.choose(0.066, [boxed((0.1, 0.1, 1.0), (200, 200, 270, 290))], None, ROBOT, [], everywhere, CFG, 0.5)
+    assert got is not None
+
+
+def test_another_part_of_the_followed_hands_own_region_never_takes_over() -> None:
+    """The elbow of a bare arm (a tip of the same skin region as the followed hand) is nearer the
+    robot; it is the same limb, seen, not the other hand coming nearer."""
+    ident = HandIdentity()
+    hand, elbow = (0.0, 0.0, 1.5), (0.1, 0.15, 1.3)
+    pred = np.asarray(hand)
+    for k in range(3 + CFG.confirm_frames + 2):
+        hyps = [hyp(hand, region=7)] + ([hyp(elbow, region=7)] if k >= 3 else [])
+        got = ident.choose(k * 0.033, hyps, None if k < 2 else (pred, COV), ROBOT, [], everywhere, CFG, 0.5)
+        if k == 0:
+            continue  # acquired on the second frame
+        assert got is not None and np.allclose(got.position, hand)
+        pred = got.position
+    # The control: the same candidate in a region of its own (the other hand) does take over.
+    other = HandIdentity()
+    pred, picks = np.asarray(hand), []
+    for k in range(3 + CFG.confirm_frames + 2):
+        hyps = [hyp(hand, region=7)] + ([hyp(elbow, region=8)] if k >= 3 else [])
+        got = other.choose(k * 0.033, hyps, None if k < 2 else (pred, COV), ROBOT, [], everywhere, CFG, 0.5)
+        if got is not None:
+            pred = got.position
+            picks.append(tuple(got.position))
+    assert picks[-1] == elbow
