@@ -255,9 +255,10 @@ class SkinConfig(_Model):
         "RGB rule of Kovac et al. 2003, for comparison")
     combined: tuple[ColourSpace, ...] = Field(("ycbcr", "hsv", "normrg"), min_length=1,
                                               description="spaces that must agree for color_space=combined")
-    white_balance: Literal["none", "grey_world"] = Field("none", description="take the light's colour cast "
-                                                         "off before the colour test: none, or grey_world "
-                                                         "(shades of grey, p = 6, over the whole frame)")
+    white_balance: Literal["none", "grey_world"] = Field("grey_world", description="take the light's colour "
+                                                         "cast off before the colour test (and what the tuner and "
+                                                         "the calibration learn): none, or grey_world (shades of "
+                                                         "grey, p = 6, over the whole frame)")
     depth_first: bool = Field(True, description="depth segmentation before the colour test (false: the "
                               "original's slow path, colour on every pixel first; for benchmarks)")
     stride: int = Field(2, ge=1, le=8, description="pixel sampling step at 640 px width, scaled to the frame "

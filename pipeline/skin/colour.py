@@ -105,23 +105,45 @@ def skin_mask(pixels_rgb: np.ndarray, space: str, cfg: SkinConfig,
     return mask
 
 
+@lru_cache(maxsize=4)
+def _powers(p: float) -> np.ndarray:
+    return np.power(np.arange(256, dtype=np.float64) / 255.0, p)
+
+
 def grey_world_gains(rgb: np.ndarray, step: int = 8, p: float = 6.0) -> np.ndarray:
     """Per-channel gains that make the frame's shades-of-grey mean (Minkowski p-norm, Finlayson and
     Trezzi 2004) neutral: a colour cast of the light is taken off before the skin test."""
-    sub = rgb[::step, ::step].reshape(-1, 3).astype(np.float32)
-    sub = sub[(sub.max(axis=1) < 250) & (sub.sum(axis=1) > 30)]  # clipped and black pixels say nothing
-    if sub.shape[0] < 50:
+    sub = rgb[::step, ::step].reshape(-1, 3)
+    ch = [sub[:, 0], sub[:, 1], sub[:, 2]]  # per-channel columns: reductions over axis 1 of width 3 are slow
+    brightest = np.maximum(np.maximum(ch[0], ch[1]), ch[2])
+    total = ch[0].astype(np.int16) + ch[1] + ch[2]
+    keep = (brightest < 250) & (total > 30)  # clipped and black pixels say nothing
+    n = int(keep.sum())
+    if n < 50:
         return np.ones(3, dtype=np.float32)
-    m = np.power(np.mean(np.power(sub / 255.0, p), axis=0), 1.0 / p)
+    # x**p through a 256-entry table and a histogram per channel: the same sum, no per-pixel powers.
+    table = _powers(p)
+    m = np.array([np.bincount(c[keep], minlength=256) @ table for c in ch]) / n
+    m = np.power(m, 1.0 / p)
     g = m.mean() / np.maximum(m, 1e-3)
     return np.clip(g, 0.5, 2.0).astype(np.float32)
 
 
+def white_balanced(image_rgb: np.ndarray, pixels_rgb: np.ndarray, cfg: SkinConfig) -> np.ndarray:
+    """``pixels_rgb`` (taken from ``image_rgb``) with ``cfg.white_balance`` applied: the pixels the
+    colour test sees."""
+    return balance(pixels_rgb, grey_world_gains(image_rgb)) if cfg.white_balance == "grey_world" else pixels_rgb
+
+
 def balance(pixels_rgb: np.ndarray, gains: np.ndarray | None) -> np.ndarray:
-    """The (M,3) uint8 pixels with the white-balance ``gains`` applied (None: unchanged)."""
+    """The (M,3) uint8 pixels with the white-balance ``gains`` applied (None: unchanged): one table
+    lookup per channel."""
     if gains is None:
         return pixels_rgb
-    return np.clip(pixels_rgb.astype(np.float32) * gains, 0, 255).astype(np.uint8)
+    lut = np.clip(np.arange(256, dtype=np.float32)[:, None] * np.asarray(gains, np.float32)[None, :], 0, 255)
+    lut = lut.astype(np.uint8).reshape(1, 256, 3)
+    px = np.ascontiguousarray(pixels_rgb)
+    return cv2.LUT(px.reshape(-1, 1, 3), lut).reshape(px.shape)
 
 
 # -- the trained model (scripts/train_skin_model.py) and the per-person calibration ----------------

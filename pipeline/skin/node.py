@@ -149,6 +149,7 @@ class SkinNode:
         self._frozen_now: frozenset[int] = frozenset()  # this frame's frozen joints
         self._since_full = 0
         self._last_followed: tuple[np.ndarray, float] | None = None
+        self._gains: tuple[Frame, np.ndarray] | None = None  # this frame's white-balance gains
 
     def open(self) -> None:
         self.waiting_reason = None
@@ -241,12 +242,20 @@ class SkinNode:
             return [m] if m is not None else []
         return []
 
+    def _balanced(self, cfg: Config, frame: Frame, pixels: np.ndarray) -> np.ndarray:
+        """``pixels`` of ``frame`` with the configured white balance applied: what the colour test
+        classifies, and so also what the tuner and the calibration learn from (gains once per frame)."""
+        if cfg.skin.white_balance != "grey_world":
+            return pixels
+        if self._gains is None or self._gains[0] is not frame:
+            self._gains = (frame, grey_world_gains(frame.rgb))
+        return balance(pixels, self._gains[1])
+
     def _colour_test(self, cfg: Config, frame: Frame, pixels: np.ndarray) -> np.ndarray:
         """Skin or not for depth-band pixels: the person's own colour once calibrated, else the
         configured colour test (tuned ranges when adaptive), after the white balance if asked."""
         sc = cfg.skin
-        gains = grey_world_gains(frame.rgb) if sc.white_balance == "grey_world" else None
-        px = balance(pixels, gains)
+        px = self._balanced(cfg, frame, pixels)
         people = self.people(cfg, frame.stamp_s)
         if people:
             return person_mask(px, people, sc.calibration.max_distance, sc.calibration.min_llr)
@@ -521,7 +530,8 @@ class SkinNode:
         if (hyp is not None and s.skin is not None and not hyp.extremity and hyp.confirmed
                 and (arms is None or (hyp.arm_distance_m or 0.0) <= 0.15)):
             su, sv, _ = s.skin
-            self.calibrator.learn(frame.rgb[sv[hyp.idx], su[hyp.idx]], frame.stamp_s, "hand")
+            self.calibrator.learn(self._balanced(cfg, frame, frame.rgb[sv[hyp.idx], su[hyp.idx]]), frame.stamp_s,
+                                 "hand")
         if s.result.roi_px is not None:
             return
         head = self._drop_behind_head(cfg, joints, frame)  # the followed person's: skeleton, else nearest
@@ -531,7 +541,8 @@ class SkinNode:
                       self.heads.current(frame.stamp_s, cfg.face.head_max_age_s))
         if vouched:
             u, v, z = s.cand
-            self.calibrator.learn(face_pixels(frame.rgb, frame.K, np.asarray(head), u, v, z), frame.stamp_s, "face")
+            face = face_pixels(frame.rgb, frame.K, np.asarray(head), u, v, z)
+            self.calibrator.learn(self._balanced(cfg, frame, face), frame.stamp_s, "face")
 
     def _adapt(self, cfg: Config, frame: Frame, s: _Search, arms: Arms | None) -> None:
         """Tune the colour ranges only from inside the followed hand's own silhouette (its skin pixels
@@ -556,7 +567,7 @@ class SkinNode:
             box = (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1) & (np.abs(z - hyp.surface_z) < 0.05)
             bu, bv = u[box], v[box]
             inside = closed[(bv - v0) // stride, (bu - u0) // stride] > 0
-            self.tuner.update(sc, frame.rgb[bv[inside], bu[inside]])
+            self.tuner.update(sc, self._balanced(cfg, frame, frame.rgb[bv[inside], bu[inside]]))
             return
         if self.tuner.hand_updates > 0:
             return  # the hand's own colour, once learnt, is the better sample: the face only seeds
@@ -572,5 +583,6 @@ class SkinNode:
             return
         u, v, z = s.cand
         sel = (np.abs(u - hu) < r_px) & (np.abs(v - hv) < r_px) & (np.abs(z - (head[2] - 0.08)) < 0.06)
-        self.tuner.update(sc, frame.rgb[v[sel], u[sel]], gate_scale=2.5, pcts=(15.0, 85.0), source="face")
+        self.tuner.update(sc, self._balanced(cfg, frame, frame.rgb[v[sel], u[sel]]), gate_scale=2.5,
+                          pcts=(15.0, 85.0), source="face")
 

@@ -18,7 +18,7 @@ from fastapi import APIRouter, WebSocket
 
 from pipeline.config import JOINT_NAMES, Config
 from pipeline.messages import Frame, HandPose, Joints, SkinResult
-from pipeline.skin.colour import Ranges, skin_mask
+from pipeline.skin.colour import Ranges, skin_mask, white_balanced
 from server.routes.stream import race
 from server.security import admit
 
@@ -52,7 +52,8 @@ def build_view(cfg: Config, frame: Frame, skin: SkinResult | None, joints: Joint
     band = (depth > 0) & (depth >= cfg.skin.depth.near_m * 1000) & (depth <= cfg.skin.depth.far_m * 1000)
     mask = np.zeros(band.shape, np.uint8)
     if band.any():
-        mask[band] = skin_mask(small[band], cfg.skin.color_space, cfg.skin, ranges).astype(np.uint8) * 255
+        px = white_balanced(frame.rgb, small[band], cfg.skin)
+        mask[band] = skin_mask(px, cfg.skin.color_space, cfg.skin, ranges).astype(np.uint8) * 255
     _, png = cv2.imencode(".png", mask)
     K = frame.K
     ov: dict[str, Any] = {"candidates": [], "roi": None, "face_region": None, "heads": [], "face_boxes": [],

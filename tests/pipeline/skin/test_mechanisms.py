@@ -95,11 +95,15 @@ def _score(rec: Recording, cfg: Config) -> tuple[int, float]:
 
 def test_adaptive_thresholds_follow_a_drift_that_breaks_fixed_ones() -> None:
     rec = synth_recording("lighting_drift", frames=150, seed=0)  # light skin, cool light at 3 s
-    fixed_miss, _ = _score(rec, apply_patch(Config(), {"skin": {"adaptive": {"enabled": False}}}))
-    adaptive = apply_patch(Config(), {"skin": {"adaptive": {"enabled": True}}})
+    # Without the white balance (which alone takes most of a cast off), so the drift reaches the ranges.
+    raw = {"white_balance": "none"}
+    fixed_miss, _ = _score(rec, apply_patch(Config(), {"skin": {**raw, "adaptive": {"enabled": False}}}))
+    adaptive = apply_patch(Config(), {"skin": {**raw, "adaptive": {"enabled": True}}})
     ada_miss, ada_err = _score(rec, adaptive)
     assert fixed_miss >= 10  # fixed thresholds lose the hand in the cool light
     assert ada_miss == 0 and ada_err < 0.015
+    balanced_miss, _ = _score(rec, apply_patch(Config(), {"skin": {"adaptive": {"enabled": False}}}))
+    assert balanced_miss == 0  # with the white balance (the default), even fixed ranges hold
 
 
 def test_tuned_thresholds_stay_within_the_hard_limits() -> None:
@@ -180,3 +184,47 @@ def test_a_person_leaning_towards_the_robot_keeps_the_hand_at_rest_behind_the_fa
         assert f.face_gt_m[2] + 0.3 < rest[2]  # the premise: it lies beyond the face's margin
         on_it.append(res.object_m is not None and float(np.linalg.norm(np.asarray(res.object_m) - rest)) < 0.05)
     assert np.mean(on_it) >= 0.8
+
+
+def test_white_balance_finds_the_hand_under_cool_light() -> None:
+    # Random-suite episode 179 (suite seed 0): bright, cool light; no pixel of the hands passes the
+    # YCbCr box. With the light's cast taken off (shades of grey over the whole frame), it is found.
+    from pipeline.sources.episodes import Episode
+    from tests.pipeline.scenes import errors_cm, run
+
+    ep = Episode(0, 179)
+    assert ep.conditions["colour_temperature"] == "cool"
+
+    def found(white_balance: str) -> float:
+        errs, n = errors_cm(run(ep, 30, patch={"skin": {"white_balance": white_balance}}))
+        assert n >= 25
+        return float(np.mean(np.isfinite(errs) & (errs < 5.0)))
+
+    assert found("none") <= 0.1
+    assert found("grey_world") >= 0.9
+
+
+def test_the_tuner_learns_the_white_balanced_pixels(monkeypatch: pytest.MonkeyPatch) -> None:
+    """What the adaptive ranges learn is what the colour test classifies: the balanced pixels.
+    With the red gain forced to 2, every learnt red value is even (the raw ones are not)."""
+    import pipeline.skin.node as node_mod
+
+    monkeypatch.setattr(node_mod, "grey_world_gains", lambda rgb: np.array([2.0, 1.0, 1.0], np.float32))
+    scene = SyntheticScene("handover", "vga", 0)
+    cfg = apply_patch(Config(), {"skin": {"white_balance": "grey_world"}})
+    skin, skel = SkinNode(), SkeletonNode()
+    learnt: list[np.ndarray] = []
+    update = skin.tuner.update
+
+    def spy(sc: object, px: np.ndarray, **kw: object) -> None:
+        learnt.append(px.copy())
+        update(sc, px, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(skin.tuner, "update", spy)
+    for i in range(0, 40, 2):
+        frame = scene.render(i)
+        skin.process(cfg, frame, skel.process(cfg, frame))
+    px = np.concatenate([p for p in learnt if p.size] or [np.zeros((0, 3), np.uint8)])
+    assert px.shape[0] > 50
+    red = px[:, 0].astype(int)
+    assert np.all((red % 2 == 0) | (red == 255))
