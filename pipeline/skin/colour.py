@@ -138,7 +138,7 @@ def white_balanced(image_rgb: np.ndarray, pixels_rgb: np.ndarray, cfg: SkinConfi
 def balance(pixels_rgb: np.ndarray, gains: np.ndarray | None) -> np.ndarray:
     """The (M,3) uint8 pixels with the white-balance ``gains`` applied (None: unchanged): one table
     lookup per channel."""
-    if gains is None:
+    if gains is None or pixels_rgb.shape[0] == 0:  # (OpenCV's LUT returns None on an empty array)
         return pixels_rgb
     lut = np.clip(np.arange(256, dtype=np.float32)[:, None] * np.asarray(gains, np.float32)[None, :], 0, 255)
     lut = lut.astype(np.uint8).reshape(1, 256, 3)

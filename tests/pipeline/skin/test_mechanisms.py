@@ -228,3 +228,12 @@ def test_the_tuner_learns_the_white_balanced_pixels(monkeypatch: pytest.MonkeyPa
     assert px.shape[0] > 50
     red = px[:, 0].astype(int)
     assert np.all((red % 2 == 0) | (red == 255))
+
+
+def test_white_balance_of_no_pixels_is_no_pixels() -> None:
+    from pipeline.skin.colour import balance
+
+    empty = np.zeros((0, 3), np.uint8)
+    assert balance(empty, np.array([1.2, 1.0, 0.8], np.float32)).shape == (0, 3)  # OpenCV's LUT gives None
+    px = np.array([[100, 100, 100], [250, 10, 0]], np.uint8)
+    assert balance(px, np.array([1.2, 1.0, 0.8], np.float32)).tolist() == [[120, 100, 80], [255, 10, 0]]
