@@ -255,7 +255,7 @@ class SkinConfig(_Model):
         "RGB rule of Kovac et al. 2003, for comparison")
     combined: tuple[ColourSpace, ...] = Field(("ycbcr", "hsv", "normrg"), min_length=1,
                                               description="spaces that must agree for color_space=combined")
-    white_balance: Literal["none", "grey_world"] = Field("grey_world", description="take the light's colour "
+    white_balance: Literal["none", "grey_world"] = Field("none", description="take the light's colour "
                                                          "cast off before the colour test (and what the tuner and "
                                                          "the calibration learn): none, or grey_world (shades of "
                                                          "grey, p = 6, over the whole frame)")

@@ -95,15 +95,17 @@ def _score(rec: Recording, cfg: Config) -> tuple[int, float]:
 
 def test_adaptive_thresholds_follow_a_drift_that_breaks_fixed_ones() -> None:
     rec = synth_recording("lighting_drift", frames=150, seed=0)  # light skin, cool light at 3 s
-    # Without the white balance (which alone takes most of a cast off), so the drift reaches the ranges.
+    # Without the white balance (which alone takes most of a cast off: see below), so the drift
+    # reaches the ranges.
     raw = {"white_balance": "none"}
     fixed_miss, _ = _score(rec, apply_patch(Config(), {"skin": {**raw, "adaptive": {"enabled": False}}}))
     adaptive = apply_patch(Config(), {"skin": {**raw, "adaptive": {"enabled": True}}})
     ada_miss, ada_err = _score(rec, adaptive)
     assert fixed_miss >= 10  # fixed thresholds lose the hand in the cool light
     assert ada_miss == 0 and ada_err < 0.015
-    balanced_miss, _ = _score(rec, apply_patch(Config(), {"skin": {"adaptive": {"enabled": False}}}))
-    assert balanced_miss == 0  # with the white balance (the default), even fixed ranges hold
+    balanced = {"white_balance": "grey_world", "adaptive": {"enabled": False}}
+    balanced_miss, _ = _score(rec, apply_patch(Config(), {"skin": balanced}))
+    assert balanced_miss == 0  # with the white balance, even fixed ranges hold
 
 
 def test_tuned_thresholds_stay_within_the_hard_limits() -> None:
