@@ -437,7 +437,11 @@ def _embedded_fn(g: GoesOn | None, sel: np.ndarray,
     axis is embedded too: a short piece of a limb (the upper arm between its sleeve and where it
     goes behind the back) has no free end."""
     def ask() -> str | None:
-        gg, s = (g, sel) if g is not None else (GoesOn.of(continues(sel)), np.arange(sel.size))  # type: ignore[misc]
+        if g is not None:
+            gg, s = g, sel
+        else:
+            assert continues is not None
+            gg, s = GoesOn.of(continues(sel)), np.arange(sel.size)
         if gg.embedded(s):
             return EMBEDDED_DETAIL
         if ends is not None and _goes_on_at_both_ends(ends(), gg):
@@ -464,8 +468,8 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
             g = GoesOn.of(continues(idx)) if long_cut or piece else None
             ends = _ends(pts[idx]) if g is not None else None
             if whole.reason is None:
-                def whole_ends(p: np.ndarray = pts[idx], e: Ends | None = ends) -> Ends:
-                    return e if e is not None else _ends(p)
+                def whole_ends(idx: np.ndarray = idx, e: Ends | None = ends) -> Ends:
+                    return e if e is not None else _ends(pts[idx])  # asked only when needed
                 whole.embedded_fn = _embedded_fn(g, np.arange(idx.size), ends=whole_ends) if g is not None else \
                     _embedded_fn(None, idx, continues, ends=whole_ends)
             if piece and g is not None and ends is not None and _goes_on_at_both_ends(ends, g):

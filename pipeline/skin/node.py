@@ -15,7 +15,7 @@ from pipeline.select import FrozenJoints
 from pipeline.skin.adaptive import ThresholdTuner
 from pipeline.skin.calibrate import PersonCalibrator, face_pixels, model_of
 from pipeline.skin.clusters import euclidean_clusters
-from pipeline.skin.colour import PersonModel, balance, grey_world_gains, person_mask, skin_mask
+from pipeline.skin.colour import PersonModel, balance, person_mask, skin_mask, white_balance_gains
 from pipeline.skin.depth import back_project, depth_candidates
 from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
@@ -149,7 +149,7 @@ class SkinNode:
         self._frozen_now: frozenset[int] = frozenset()  # this frame's frozen joints
         self._since_full = 0
         self._last_followed: tuple[np.ndarray, float] | None = None
-        self._gains: tuple[Frame, np.ndarray] | None = None  # this frame's white-balance gains
+        self._gains: tuple[Frame, np.ndarray | None] | None = None  # this frame's white-balance gains
 
     def open(self) -> None:
         self.waiting_reason = None
@@ -245,10 +245,8 @@ class SkinNode:
     def _balanced(self, cfg: Config, frame: Frame, pixels: np.ndarray) -> np.ndarray:
         """``pixels`` of ``frame`` with the configured white balance applied: what the colour test
         classifies, and so also what the tuner and the calibration learn from (gains once per frame)."""
-        if cfg.skin.white_balance != "grey_world":
-            return pixels
         if self._gains is None or self._gains[0] is not frame:
-            self._gains = (frame, grey_world_gains(frame.rgb))
+            self._gains = (frame, white_balance_gains(frame.rgb, cfg.skin))
         return balance(pixels, self._gains[1])
 
     def _colour_test(self, cfg: Config, frame: Frame, pixels: np.ndarray) -> np.ndarray:

@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from pipeline.config import Config
 from pipeline.messages import Frame, SkinResult
 from pipeline.skin.calibrate import face_pixels
-from pipeline.skin.colour import fit_person, person_mask, white_balanced
+from pipeline.skin.colour import balance, fit_person, person_mask, white_balance_gains
 from pipeline.skin.depth import depth_candidates
 from server.security import can_write, unauthorized
 
@@ -77,14 +77,16 @@ def preview(cfg: Config, frame: Frame, skin: SkinResult | None, req: PreviewRequ
     px = _pixels(cfg, frame, skin, req)
     if isinstance(px, str):
         return px
-    model = fit_person(white_balanced(frame.rgb, px, cfg.skin))  # learnt as the colour test will see it
+    # Learnt, and shown, as the colour test will see the pixels (one set of gains for both).
+    gains = white_balance_gains(frame.rgb, cfg.skin)
+    model = fit_person(balance(px, gains))
     if model is None:
         return f"not enough skin-coloured pixels to learn from ({px.shape[0]} there)"
     h, w = frame.shape
     size = (req.width, max(1, round(h * req.width / w)))
     small = cv2.resize(frame.rgb, size, interpolation=cv2.INTER_AREA)
     cal = cfg.skin.calibration
-    mask = person_mask(white_balanced(frame.rgb, small.reshape(-1, 3), cfg.skin), [model], cal.max_distance,
+    mask = person_mask(balance(small.reshape(-1, 3), gains), [model], cal.max_distance,
                        cal.min_llr).reshape(size[1], size[0])
     _, png = cv2.imencode(".png", mask.astype(np.uint8) * 255)
     patch = {"skin": {"calibration": {"mode": "fixed", "crcb_mean": list(model.mean), "crcb_cov": list(model.cov)}}}

@@ -209,9 +209,9 @@ def test_white_balance_finds_the_hand_under_cool_light() -> None:
 def test_the_tuner_learns_the_white_balanced_pixels(monkeypatch: pytest.MonkeyPatch) -> None:
     """What the adaptive ranges learn is what the colour test classifies: the balanced pixels.
     With the red gain forced to 2, every learnt red value is even (the raw ones are not)."""
-    import pipeline.skin.node as node_mod
+    import pipeline.skin.colour as colour_mod
 
-    monkeypatch.setattr(node_mod, "grey_world_gains", lambda rgb: np.array([2.0, 1.0, 1.0], np.float32))
+    monkeypatch.setattr(colour_mod, "grey_world_gains", lambda rgb: np.array([2.0, 1.0, 1.0], np.float32))
     scene = SyntheticScene("handover", "vga", 0)
     cfg = apply_patch(Config(), {"skin": {"white_balance": "grey_world"}})
     skin, skel = SkinNode(), SkeletonNode()
