@@ -393,6 +393,9 @@ class SelectorConfig(_Model):
     skeleton_max_age_s: float = Field(0.2, gt=0.0, le=10.0, description="older skeleton counts as absent")
     frozen_frames: int = Field(3, ge=0, le=1000, description="a skeleton hand repeated exactly this many frames "
                                "is frozen and counts as absent (0: never)")
+    skeleton_jitter_m: float = Field(0.015, ge=0.0, le=1.0, description="a skeleton hand whose measured jitter "
+                                     "(robust standard deviation of its frame-to-frame noise over 15 frames) exceeds "
+                                     "this is not used in place of the skin hand it agrees with (0: never)")
     fusion: FusionConfig = FusionConfig()
 
 

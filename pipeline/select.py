@@ -87,6 +87,45 @@ class FrozenJoints:
         return frozenset(frozen)
 
 
+JITTER_WINDOW = 15  # frames (half a second at 30 Hz) over which a hand joint's jitter is measured
+CHI2_3_MEDIAN = 2.366  # median of a chi-square with 3 degrees of freedom
+
+
+class JointJitter:
+    """How much each hand joint jitters, measured: the robust standard deviation of its noise from
+    second differences over the last ``JITTER_WINDOW`` frames. White noise of standard deviation s
+    per axis gives second differences of variance 6 s^2 per axis; a hand's own acceleration adds
+    millimetres over 1/30 s (5 m/s^2: 5.6 mm), so what is measured is the tracker's noise."""
+
+    def __init__(self) -> None:
+        self._hist: dict[int, deque[np.ndarray]] = {}
+        self._d2: dict[int, deque[float]] = {}
+        self._stamp: float | None = None
+
+    def update(self, joints: Joints | None) -> dict[int, float]:
+        """Per hand joint, its measured jitter (m); absent until a window has been seen."""
+        if joints is None:
+            self._hist.clear()
+            self._d2.clear()
+            self._stamp = None
+            return {}
+        if joints.stamp_s != self._stamp:  # the same skeleton message twice is not a new sample
+            self._stamp = joints.stamp_s
+            for j in (LEFT_HAND, RIGHT_HAND):
+                p = joints.get(j)
+                if p is None:
+                    self._hist.pop(j, None)
+                    self._d2.pop(j, None)
+                    continue
+                h = self._hist.setdefault(j, deque(maxlen=3))
+                h.append(np.asarray(p, dtype=np.float64))
+                if len(h) == 3:
+                    d2 = h[2] - 2.0 * h[1] + h[0]
+                    self._d2.setdefault(j, deque(maxlen=JITTER_WINDOW)).append(float(d2 @ d2))
+        return {j: math.sqrt(float(np.median(q)) / (6.0 * CHI2_3_MEDIAN))
+                for j, q in self._d2.items() if len(q) == JITTER_WINDOW}
+
+
 class SelectorNode:
     """Consumes a ``SkinResult`` and the latest ``Joints``; produces ``HandPose``.
 
@@ -104,6 +143,8 @@ class SelectorNode:
         self.selected: dict[str, int] = {"skin": 0, "skeleton": 0, "fused": 0}
         self._last_skin: tuple[Vec3, float] | None = None
         self._frozen = FrozenJoints()
+        self._jitter = JointJitter()
+        self.skeleton_jitter_m: dict[int, float] = {}  # the last measurement, per hand joint
         self._window: deque[Vec3] = deque()
 
     def open(self) -> None:
@@ -120,19 +161,26 @@ class SelectorNode:
         # of the same arm: the other hand of a healthy skeleton is no evidence against it.
         near = skin.object_m if skin.object_m is not None else (self._last_skin[0] if self._last_skin else None)
         skel = skeleton_hand(joints, cfg.skeleton.hand, cfg.robot.camera_position_m, frozen, near) if fresh else None
+        # A skeleton hand that jitters more than ``skeleton_jitter_m`` is not more precise than the skin
+        # hand it agrees with: the 10 cm rule then keeps the skin hand.
+        self.skeleton_jitter_m = jitter = self._jitter.update(joints if fresh else None)
+        limit = sel.skeleton_jitter_m
+        noisy = limit > 0 and skel is not None and joints is not None and any(
+            jitter.get(j, 0.0) > limit and joints.get(j) == skel for j in (LEFT_HAND, RIGHT_HAND))
+        rule_skel = None if noisy else skel
         if self._window.maxlen != sel.fusion.window:
             self._window = deque(self._window, maxlen=sel.fusion.window)
         if skin.object_m is not None:
             self._last_skin = (skin.object_m, skin.stamp_s)
             if sel.mode == "fusion":
                 self._window.append(skin.object_m)
-                if skel is not None:
-                    self._window.append(skel)
+                if rule_skel is not None:
+                    self._window.append(rule_skel)
                 fused = fuse(list(self._window), sel.fusion.outlier_m)
                 pos: Vec3 | None = fused if fused is not None else skin.object_m
                 src: HandSource | None = "fused" if fused is not None else "skin"
             else:
-                pos, src = prox(skin.object_m, skel, sel.switch_distance_m)
+                pos, src = prox(skin.object_m, rule_skel, sel.switch_distance_m)
             return self._pose(cfg, skin, pos, src, "tracking", None, skel)
         since = math.inf if self._last_skin is None else skin.stamp_s - self._last_skin[1]
         if since <= cfg.health.wait_timeout_s:

@@ -134,3 +134,43 @@ def test_covariance_comes_with_the_pose() -> None:
     assert p.source == "skin" and p.covariance_m2 == cov
     p = SelectorNode().process(Config(), res, joints(left=(0.3, 0.1, 1.21)))
     assert p.source == "skeleton" and p.covariance_m2 is not None and p.covariance_m2[0] > 0
+
+
+def test_joint_jitter_measures_the_trackers_noise_not_the_hands_motion() -> None:
+    from pipeline.select import JITTER_WINDOW, JointJitter
+
+    rng = np.random.default_rng(0)
+    for sigma in (0.006, 0.03):
+        jit = JointJitter()
+        out: dict[int, float] = {}
+        for i in range(JITTER_WINDOW + 2):
+            hand = np.array([0.3 + 0.02 * i, 0.1, 1.2 - 0.01 * i])  # a reach at 0.7 m/s
+            out = jit.update(joints(i, i / 30, left=tuple(hand + rng.normal(0, sigma, 3)), right=None))
+        assert out[LEFT] == pytest.approx(sigma, rel=0.5)
+        assert RIGHT not in out  # never seen: not measured
+    # The same message twice is one sample; a missing skeleton forgets the window.
+    jit = JointJitter()
+    assert all(jit.update(joints(0, 0.0)) == {} for _ in range(JITTER_WINDOW + 3))
+    for i in range(JITTER_WINDOW + 2):
+        jit.update(joints(i, i / 30))
+    assert LEFT in jit.update(joints(99, 99.0)) and jit.update(None) == {}
+
+
+def test_a_skeleton_hand_that_jitters_does_not_replace_the_skin_hand_it_agrees_with() -> None:
+    rng = np.random.default_rng(2)
+    cfg = Config()
+    for sigma, expected in ((0.03, "skin"), (0.004, "skeleton")):
+        node = SelectorNode()
+        for i in range(25):
+            noisy = tuple(np.array([0.3, 0.1, 1.2]) + rng.normal(0, sigma, 3).clip(-0.05, 0.05))
+            p = node.process(cfg, skin(i, i / 30), joints(i, i / 30, left=noisy))
+        assert p.source == expected
+        if expected == "skin":
+            assert p.position_m == (0.3, 0.1, 1.2) and p.skeleton_m is not None  # still shown
+    # Off (0): the original rule, whatever the jitter.
+    node = SelectorNode()
+    off = apply_patch(cfg, {"selector": {"skeleton_jitter_m": 0.0}})
+    for i in range(25):
+        noisy = tuple(np.array([0.3, 0.1, 1.2]) + rng.normal(0, 0.03, 3).clip(-0.05, 0.05))
+        p = node.process(off, skin(i, i / 30), joints(i, i / 30, left=noisy))
+    assert p.source == "skeleton"
