@@ -522,7 +522,8 @@ def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: n
     """Where a healthy skeleton puts a hand that no candidate stands for, the skin region that
     reaches it (a hand merged with a skin-coloured sleeve or thigh into one region with no free
     end) is split there: its points within half a hand's length of the joint are a candidate. The
-    hand joint says where along the region the hand is; the skin says where exactly."""
+    hand joint says where along the region the hand is; the skin says where exactly. Where only
+    skin too little to be kept as a region reaches it, those points are the candidate."""
     out: list[Hypothesis] = []
     for h in hands:
         if any(hy.reason is None and float(np.linalg.norm(hy.position - h)) < 0.5 * cfg.length_m for hy in hyps):
@@ -531,10 +532,13 @@ def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: n
         near = d < 0.5 * cfg.length_m
         labels = cl.labels[near]
         labels = labels[labels >= 0]
-        if labels.size == 0 or float(d.min()) > SPLIT_REACH_M:
+        if float(d.min()) > SPLIT_REACH_M:
             continue
-        region = int(np.bincount(labels).argmax())  # the region that most of the hand's reach holds
-        sel = np.flatnonzero(near & (cl.labels == region))
+        # The region that most of the hand's reach holds; with none, the pieces too small to be kept
+        # (a hand seen end-on, pointing at the camera, breaks along the line of sight into pieces each
+        # below the cluster minimum): the skeleton says they are one hand, a region of its own.
+        region = int(np.bincount(labels).argmax()) if labels.size else cl.count + len(out)
+        sel = np.flatnonzero(near & (cl.labels == (region if labels.size else -1)))
         if sel.size < 8:
             continue
         hyp = _hypothesis(sel, pts, u, v, shape, region, True, cfg, offset_m, band_m)

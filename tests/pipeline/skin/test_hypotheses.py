@@ -220,6 +220,25 @@ def test_a_hand_merged_into_a_longer_region_is_split_where_a_healthy_skeleton_pu
     assert skeleton_splits(hyps, pts, u, v, cl, [np.array([0.2, 0.3, 1.5])], (480, 640), CFG, 0.0) == []
 
 
+def test_a_hand_seen_end_on_in_pieces_too_small_to_keep_is_taken_where_a_healthy_skeleton_puts_it() -> None:
+    # A hand pointing at the camera: its surface runs along the line of sight, so the cluster step
+    # breaks it into pieces each below the cluster minimum and drops them all.
+    rng = np.random.default_rng(1)
+    pieces = [np.stack([rng.normal(-0.26, 0.012, 25), rng.normal(0.49, 0.012, 25), np.full(25, z)], axis=1)
+              for z in (1.87, 1.95, 2.03)]
+    pts = np.concatenate(pieces).astype(np.float32)
+    u = (525 * pts[:, 0] / pts[:, 2] + 320).astype(np.int64)
+    v = (525 * pts[:, 1] / pts[:, 2] + 240).astype(np.int64)
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    assert cl.count == 0  # every piece is too small
+    joint = np.array([-0.26, 0.49, 1.97])
+    [hand] = skeleton_splits([], pts, u, v, cl, [joint], (480, 640), CFG, 0.0)
+    assert hand.reason is None and np.linalg.norm(hand.position - joint) < 0.05
+    assert hand.region >= cl.count  # a region of its own, not one of the kept clusters
+    # Control: without the skeleton's hand there, the pieces stay dropped.
+    assert skeleton_splits([], pts, u, v, cl, [joint + np.array([0.3, 0.0, 0.0])], (480, 640), CFG, 0.0) == []
+
+
 def test_a_patch_whose_outline_is_a_surface_at_its_depth_is_embedded() -> None:
     n = 40
     outline = np.zeros(n, bool)
