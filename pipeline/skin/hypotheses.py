@@ -11,7 +11,8 @@ A skin region (a Euclidean cluster of skin points) is not yet a hand:
   not an end; a surface touching it from the side (the thigh beside a hanging fist) does not count.
   At a true end, the ``hand.length_m`` of surface nearest the tip is a candidate, if what lies
   behind it is a limb (narrower than ``hand.limb_width_m``), not the edge of a wider surface (a
-  torso, a box);
+  torso, a box). A flat one is an open hand, half of whose length is fingers: its palm centre is
+  three quarters of the way from the tip (``open_hand_surface``), not at the median of what is seen;
 - a flat region (thickness, once the sensor's noise is taken off, below ``hand.flat_ratio`` of its
   width) is a box face, a sheet or a wall: never a hand, whatever its size or where it is cut;
 - a region hidden at one end (by a nearer surface, or the image border) is as long as what is seen
@@ -353,6 +354,31 @@ def extremities(cl: Clusters, k: int, goes_on: Callable[[np.ndarray, np.ndarray,
     return tips
 
 
+OPEN_FLAT_M = 0.007  # a hand whose visible surface is thinner than this (sensor noise taken off) is open
+PALM_ALONG = 0.75  # ... and its palm centre lies this share of its length from the fingertips
+OPEN_MAX_SIGMA_M = 0.006  # with more depth noise than this (beyond ~2 m) a fist's relief cannot be told
+
+
+def open_hand_surface(p: np.ndarray, body_m: np.ndarray, thickness_m: float) -> np.ndarray | None:
+    """Where an open hand's palm is on its visible surface, for an extremity whose points are ``p``
+    and whose region goes on towards ``body_m`` (the wrist side); None for a fist. A flat extremity
+    is an open hand: half of its length is fingers, so the median of what is seen lies well ahead
+    of the palm; the palm centre is ``PALM_ALONG`` of the way from the tip (the end away from the
+    body). A fist is round (thicker) and is its own middle. Where the sensor's depth noise exceeds
+    ``OPEN_MAX_SIGMA_M`` a fist measures as flat as an open hand: the median is kept."""
+    q = p.astype(np.float64)
+    med = np.median(q, axis=0)
+    if thickness_m >= OPEN_FLAT_M or p.shape[0] < 3 or depth_sigma_m(float(med[2])) > OPEN_MAX_SIGMA_M:
+        return None
+    c = q - q.mean(axis=0)
+    _, vecs = np.linalg.eigh(c.T @ c)
+    axis = vecs[:, -1]
+    if float((body_m - med) @ axis) < 0:
+        axis = -axis  # along the hand towards the wrist
+    s = (q - med) @ axis
+    return med + (float(s.min()) + PALM_ALONG * float(s.max() - s.min())) * axis
+
+
 def palm_centre(surface_m: np.ndarray, offset_m: float) -> np.ndarray:
     """Move a visible-surface point ``offset_m`` farther along its camera ray, to the palm centre."""
     n = float(np.linalg.norm(surface_m))
@@ -501,6 +527,11 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
             if sel.size < 8:
                 continue
             hyp = _hypothesis(sel, pts, u, v, shape, k, True, cfg, offset_m, band_m)
+            rest = idx[~np.isin(vop, tip.voxels)]
+            if hyp.reason is None and rest.size:
+                surface = open_hand_surface(pts[sel], pts[rest].astype(np.float64).mean(axis=0), hyp.thickness_m)
+                if surface is not None:
+                    hyp.position = palm_centre(surface, offset_m)
             hyp.embedded_fn = _embedded_fn(g, np.flatnonzero(np.isin(vop, tip.voxels)))
             if hyp.reason is None and tip.width_behind_m > cfg.limb_width_m:
                 # The edge of a surface, not the end of a limb.

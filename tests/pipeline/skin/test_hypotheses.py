@@ -8,12 +8,14 @@ import pytest
 from pipeline.config import Config, HandConfig
 from pipeline.skin.clusters import euclidean_clusters
 from pipeline.skin.hypotheses import (
+    OPEN_FLAT_M,
     BandGrid,
     GoesOn,
     attached_points,
     hypotheses,
     is_box,
     is_flat,
+    open_hand_surface,
     principal,
     shape_score,
     skeleton_splits,
@@ -237,6 +239,36 @@ def test_a_hand_seen_end_on_in_pieces_too_small_to_keep_is_taken_where_a_healthy
     assert hand.region >= cl.count  # a region of its own, not one of the kept clusters
     # Control: without the skeleton's hand there, the pieces stay dropped.
     assert skeleton_splits([], pts, u, v, cl, [joint + np.array([0.3, 0.0, 0.0])], (480, 640), CFG, 0.0) == []
+
+
+def test_an_open_hand_at_the_end_of_a_forearm_is_placed_at_its_palm_not_its_middle() -> None:
+    # A bare forearm along +x ending in a flat open hand (palm centred at x = 0.40, fingers out to
+    # x = 0.53), seen face-on 1.5 m away: half of what is seen of the hand is fingers.
+    rng = np.random.default_rng(3)
+    x = rng.uniform(0.0, 0.37, 3000)
+    a = rng.uniform(-np.pi / 2, np.pi / 2, 3000)
+    arm = np.stack([x, 0.036 * np.sin(a), 1.5 - 0.036 * np.cos(a)], axis=1)
+    hx = rng.uniform(0.35, 0.53, 2500)
+    half_w = np.where(hx < 0.45, 0.043, 0.039) * np.sqrt(np.clip(1 - ((hx - np.where(hx < 0.45, 0.40, 0.485))
+                                                                      / np.where(hx < 0.45, 0.052, 0.045)) ** 2, 0, 1))
+    hand = np.stack([hx, rng.uniform(-1, 1, hx.size) * half_w, np.full(hx.size, 1.468)], axis=1)
+    pts = np.concatenate([arm, hand]).astype(np.float32)
+    u = (525 * pts[:, 0] / pts[:, 2] + 320).astype(np.int64)
+    v = (525 * pts[:, 1] / pts[:, 2] + 240).astype(np.int64)
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    assert cl.count == 1
+    hyps = hypotheses(pts, u, v, cl, lambda i: pts[i, 0] < 0.02, (480, 640), CFG, 0.0)
+    [open_hand] = [h for h in hyps if h.reason is None]
+    assert open_hand.thickness_m < OPEN_FLAT_M
+    assert abs(open_hand.position[0] - 0.40) < 0.025  # the palm centre; the middle of what is seen is ~0.46
+    # The same place seen as a fist (round, thick): its own middle, unchanged.
+    pts_f, uf, vf, cont = _arm_and_hand()
+    clf = euclidean_clusters(pts_f, 0.015, 0.03, 30, 100_000)
+    [fist] = [h for h in hypotheses(pts_f, uf, vf, clf, lambda i: cont[i], (480, 640), CFG, 0.0) if h.reason is None]
+    assert fist.thickness_m >= OPEN_FLAT_M
+    sel = pts_f[fist.idx]
+    assert np.allclose(fist.position, np.median(sel, axis=0), atol=1e-6)
+    assert open_hand_surface(sel, np.array([0.0, 0.0, 1.5]), fist.thickness_m) is None
 
 
 def test_a_patch_whose_outline_is_a_surface_at_its_depth_is_embedded() -> None:
