@@ -356,7 +356,13 @@ def extremities(cl: Clusters, k: int, goes_on: Callable[[np.ndarray, np.ndarray,
 
 OPEN_FLAT_M = 0.007  # a hand whose visible surface is thinner than this (sensor noise taken off) is open
 PALM_ALONG = 0.75  # ... and its palm centre lies this share of its length from the fingertips
-OPEN_MAX_SIGMA_M = 0.006  # with more depth noise than this (beyond ~2 m) a fist's relief cannot be told
+# The thickness left once the depth noise is taken off is less sure as the noise grows (and the
+# noise model is only a model): with more than OPEN_NEAR_SIGMA_M of noise (beyond ~2 m) only a
+# surface flatter than OPEN_FLAT_FAR_M counts as open; with more than OPEN_MAX_SIGMA_M (beyond
+# ~2.3 m) a fist's relief cannot be told at all.
+OPEN_NEAR_SIGMA_M = 0.006
+OPEN_FLAT_FAR_M = 0.002
+OPEN_MAX_SIGMA_M = 0.009
 
 
 def open_hand_surface(p: np.ndarray, body_m: np.ndarray, thickness_m: float) -> np.ndarray | None:
@@ -364,11 +370,14 @@ def open_hand_surface(p: np.ndarray, body_m: np.ndarray, thickness_m: float) -> 
     and whose region goes on towards ``body_m`` (the wrist side); None for a fist. A flat extremity
     is an open hand: half of its length is fingers, so the median of what is seen lies well ahead
     of the palm; the palm centre is ``PALM_ALONG`` of the way from the tip (the end away from the
-    body). A fist is round (thicker) and is its own middle. Where the sensor's depth noise exceeds
-    ``OPEN_MAX_SIGMA_M`` a fist measures as flat as an open hand: the median is kept."""
+    body). A fist is round (thicker) and is its own middle. The noisier the depth, the flatter it
+    must be (``OPEN_FLAT_FAR_M``); where the noise exceeds ``OPEN_MAX_SIGMA_M`` a fist measures as
+    flat as an open hand: the median is kept."""
     q = p.astype(np.float64)
     med = np.median(q, axis=0)
-    if thickness_m >= OPEN_FLAT_M or p.shape[0] < 3 or depth_sigma_m(float(med[2])) > OPEN_MAX_SIGMA_M:
+    sigma = depth_sigma_m(float(med[2]))
+    flat = OPEN_FLAT_M if sigma <= OPEN_NEAR_SIGMA_M else OPEN_FLAT_FAR_M
+    if thickness_m >= flat or p.shape[0] < 3 or sigma > OPEN_MAX_SIGMA_M:
         return None
     c = q - q.mean(axis=0)
     _, vecs = np.linalg.eigh(c.T @ c)

@@ -271,6 +271,18 @@ def test_an_open_hand_at_the_end_of_a_forearm_is_placed_at_its_palm_not_its_midd
     assert open_hand_surface(sel, np.array([0.0, 0.0, 1.5]), fist.thickness_m) is None
 
 
+@pytest.mark.parametrize(("z_m", "thickness_m", "judged"), [(1.5, 0.005, True), (2.2, 0.005, False), (2.2, 0.001, True),
+                                                        (2.6, 0.0, False)])
+def test_the_noisier_the_depth_the_flatter_an_open_hand_must_be(z_m: float, thickness_m: float, judged: bool) -> None:
+    # A 16 cm strip along +x, its body (the wrist side) towards -x: what counts as flat depends on
+    # the depth noise at its distance; beyond ~2.3 m nothing is judged (a fist measures flat there).
+    p = np.stack([np.linspace(0.0, 0.16, 50), np.zeros(50), np.full(50, z_m)], axis=1)
+    out = open_hand_surface(p, np.array([-0.3, 0.0, z_m]), thickness_m)
+    assert (out is not None) == judged
+    if judged:
+        assert out is not None and abs(out[0] - 0.04) < 0.005  # a quarter of the way from the wrist end
+
+
 def test_a_patch_whose_outline_is_a_surface_at_its_depth_is_embedded() -> None:
     n = 40
     outline = np.zeros(n, bool)
