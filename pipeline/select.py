@@ -144,7 +144,6 @@ class SelectorNode:
         self._last_skin: tuple[Vec3, float] | None = None
         self._frozen = FrozenJoints()
         self._jitter = JointJitter()
-        self.skeleton_jitter_m: dict[int, float] = {}  # the last measurement, per hand joint
         self._window: deque[Vec3] = deque()
 
     def open(self) -> None:
@@ -163,7 +162,7 @@ class SelectorNode:
         skel = skeleton_hand(joints, cfg.skeleton.hand, cfg.robot.camera_position_m, frozen, near) if fresh else None
         # A skeleton hand that jitters more than ``skeleton_jitter_m`` is not more precise than the skin
         # hand it agrees with: the 10 cm rule then keeps the skin hand.
-        self.skeleton_jitter_m = jitter = self._jitter.update(joints if fresh else None)
+        jitter = self._jitter.update(joints if fresh else None)
         limit = sel.skeleton_jitter_m
         noisy = limit > 0 and skel is not None and joints is not None and any(
             jitter.get(j, 0.0) > limit and joints.get(j) == skel for j in (LEFT_HAND, RIGHT_HAND))

@@ -379,9 +379,7 @@ def open_hand_surface(p: np.ndarray, body_m: np.ndarray, thickness_m: float) -> 
     flat = OPEN_FLAT_M if sigma <= OPEN_NEAR_SIGMA_M else OPEN_FLAT_FAR_M
     if thickness_m >= flat or p.shape[0] < 3 or sigma > OPEN_MAX_SIGMA_M:
         return None
-    c = q - q.mean(axis=0)
-    _, vecs = np.linalg.eigh(c.T @ c)
-    axis = vecs[:, -1]
+    axis = principal(q)[1][:, 0]
     if float((body_m - med) @ axis) < 0:
         axis = -axis  # along the hand towards the wrist
     s = (q - med) @ axis
@@ -532,16 +530,17 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
         for tip in extremities(cl, k, tip_goes_on, cfg):
             if tip.continues > CONTINUES_MAX:
                 continue  # the region goes on there (a sleeve end, the hair, a border): not an end
-            sel = idx[np.isin(vop, tip.voxels)]
+            in_tip = np.isin(vop, tip.voxels)
+            sel = idx[in_tip]
             if sel.size < 8:
                 continue
             hyp = _hypothesis(sel, pts, u, v, shape, k, True, cfg, offset_m, band_m)
-            rest = idx[~np.isin(vop, tip.voxels)]
+            rest = idx[~in_tip]
             if hyp.reason is None and rest.size:
                 surface = open_hand_surface(pts[sel], pts[rest].astype(np.float64).mean(axis=0), hyp.thickness_m)
                 if surface is not None:
                     hyp.position = palm_centre(surface, offset_m)
-            hyp.embedded_fn = _embedded_fn(g, np.flatnonzero(np.isin(vop, tip.voxels)))
+            hyp.embedded_fn = _embedded_fn(g, np.flatnonzero(in_tip))
             if hyp.reason is None and tip.width_behind_m > cfg.limb_width_m:
                 # The edge of a surface, not the end of a limb.
                 hyp.reason, hyp.detail = "too big", f"{100 * tip.width_behind_m:.0f} cm wide behind its tip"
@@ -577,8 +576,9 @@ def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: n
         # The region that most of the hand's reach holds; with none, the pieces too small to be kept
         # (a hand seen end-on, pointing at the camera, breaks along the line of sight into pieces each
         # below the cluster minimum): the skeleton says they are one hand, a region of its own.
-        region = int(np.bincount(labels).argmax()) if labels.size else cl.count + len(out)
-        sel = np.flatnonzero(near & (cl.labels == (region if labels.size else -1)))
+        label = int(np.bincount(labels).argmax()) if labels.size else -1
+        sel = np.flatnonzero(near & (cl.labels == label))
+        region = label if label >= 0 else cl.count + len(out)
         if sel.size < 8:
             continue
         hyp = _hypothesis(sel, pts, u, v, shape, region, True, cfg, offset_m, band_m)
