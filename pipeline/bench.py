@@ -228,7 +228,7 @@ TARGETS = [
     ("live server CPU per frame, 20 clients (ms)", lambda r: _get(r, "live", "server", "20", "cpu_ms_per_frame"),
      "<=", 3.0),
     ("track per frame (ms)", lambda r: _get(r, "live", "track", "ms_per_frame"), "<=", 2.5),
-    ("Zenoh publish to subscriber p99, loopback (ms)", lambda r: _get(r, "zenoh", "p99_ms"), "<=", 2.0),
+    ("Zenoh publish to subscriber p99, loopback, camera replay (ms)", lambda r: _get(r, "zenoh", "p99_ms"), "<=", 2.0),
     ("demo with the status page open (Hz, mean over the run)", lambda r: _get(r, "demo", "mean_hz"), ">=", 29.0),
     ("track / (main path compute x 1.5)", lambda r: _get(r, "live", "track", "ms_per_frame")
      / (1.5 * r["summary"]["vga"]["graph"]["p50_ms"]), "<=", 1.0),
@@ -302,8 +302,13 @@ def report(result: dict[str, Any]) -> str:
                      f"frames/s, {live['track_over_floor']:.1f}x the floor)")
     zen = result.get("zenoh")
     if zen:
-        lines.append(f"- Zenoh, from the server's publish to a subscriber on loopback: p50 {zen['p50_ms']:.2f} ms, "
-                     f"p99 {zen['p99_ms']:.2f} ms over {zen['messages']} messages")
+        lines.append(f"- Zenoh, from the server's publish to a subscriber on loopback, the server replaying VGA at "
+                     f"30 Hz (a camera's feed): p50 {zen['p50_ms']:.2f} ms, p99 {zen['p99_ms']:.2f} ms over "
+                     f"{zen['messages']} messages")
+        syn = zen.get("synthetic")
+        if syn:
+            lines.append(f"- Zenoh, the same with the synthetic scene rendered on the same two cores: p50 "
+                         f"{syn['p50_ms']:.2f} ms, p99 {syn['p99_ms']:.2f} ms over {syn['messages']} messages")
     demo = result.get("demo")
     if demo:
         lines.append(f"- the demo (synthetic scene, rendered live) with the status page open in Chromium: "

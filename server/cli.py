@@ -250,10 +250,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
     except ImportError:
         progress("no eclipse-zenoh: the Zenoh latency is not measured")
     else:
-        from server.livecost import zenoh_latency
+        from server.livecost import zenoh_latencies
 
-        progress("Zenoh: from the server's publish to a subscriber on loopback")
-        result["zenoh"] = zenoh_latency(args.latency_seconds)
+        progress(f"Zenoh: from the server's publish to a subscriber on loopback ({args.zenoh_seconds:g} s replaying, "
+                 f"{args.zenoh_seconds:g} s with the synthetic scene)")
+        result["zenoh"] = zenoh_latencies(args.frames, args.zenoh_seconds)
     if not args.no_demo:
         from server.livecost import CHROMIUM, demo_rate
 
@@ -416,6 +417,8 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--latency-seconds", type=float, default=5.0, help="seconds per client count")
     b.add_argument("--no-live", action="store_true", help="skip the live-path CPU run (serve, track)")
     b.add_argument("--live-seconds", type=float, default=10.0, help="seconds of CPU measurement per client count")
+    b.add_argument("--zenoh-seconds", type=float, default=20.0,
+                   help="seconds of Zenoh latency measurement per source (30 messages a second)")
     b.add_argument("--no-demo", action="store_true", help="skip the demo-with-the-page-open rate (Chromium)")
     b.add_argument("--demo-seconds", type=float, default=60.0, help="seconds of the demo-with-page run")
     b.set_defaults(fn=cmd_bench)

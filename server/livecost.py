@@ -116,10 +116,12 @@ def measure_live(frames: int = 90, seconds: float = 10.0, clients: tuple[int, ..
             "track_over_floor": round(track["ms_per_frame"] / floor_ms, 2)}
 
 
-def zenoh_latency(seconds: float = 10.0) -> dict[str, Any]:
-    """From the server's publish to a Zenoh subscriber on loopback: ``handtrack serve`` (synthetic
-    scene, Zenoh peer listening on a loopback port) and a client-mode subscriber in this process;
-    latency = receive time - the message's ``published`` time (same clock, same machine)."""
+def zenoh_latency(seconds: float = 10.0, recording: Path | None = None) -> dict[str, Any]:
+    """From the server's publish to a Zenoh subscriber on loopback: ``handtrack serve`` (replaying
+    ``recording`` at 30 Hz like a camera, or with None the synthetic scene rendered in the server's
+    own worker, about 80 % of one of the two cores) as a Zenoh peer listening on a loopback port,
+    and a client-mode subscriber in this process; latency = receive time - the message's
+    ``published`` time (same clock, same machine)."""
     import threading
 
     import numpy as np
@@ -127,8 +129,10 @@ def zenoh_latency(seconds: float = 10.0) -> dict[str, Any]:
 
     ep = f"tcp/127.0.0.1:{free_port()}"
     lat: list[float] = []
-    with served({"zenoh": {"enabled": True, "mode": "peer", "listen": [ep]}},
-                ready=lambda h: h["state"] == "tracking" and h["zenoh"]["state"] == "connected"):
+    cfg: dict[str, Any] = {"zenoh": {"enabled": True, "mode": "peer", "listen": [ep]}}
+    if recording is not None:
+        cfg["source"] = {"kind": "replay", "path": str(recording), "loop": True, "realtime": True}
+    with served(cfg, ready=lambda h: h["state"] == "tracking" and h["zenoh"]["state"] == "connected"):
         conf = zenoh.Config()
         conf.insert_json5("mode", '"client"')
         conf.insert_json5("connect/endpoints", json.dumps([ep]))
@@ -155,7 +159,21 @@ def zenoh_latency(seconds: float = 10.0) -> dict[str, Any]:
     if a.size == 0:
         raise RuntimeError("no message arrived over Zenoh")
     return {"p50_ms": round(float(np.percentile(a, 50)), 3), "p99_ms": round(float(np.percentile(a, 99)), 3),
-            "messages": int(a.size)}
+            "messages": int(a.size), "source": "replay" if recording is not None else "synthetic"}
+
+
+def zenoh_latencies(frames: int = 90, seconds: float = 20.0) -> dict[str, Any]:
+    """The Zenoh figures of ``handtrack bench``: from a camera's publish (the server replaying a VGA
+    recording at 30 Hz, as a camera driver feeds it) and, for comparison, with the synthetic scene
+    rendered on the same two cores as the server and the subscriber."""
+    from pipeline.recording import save_recording
+    from pipeline.sources.synthetic import synth_recording
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "handover_vga.npz"
+        save_recording(synth_recording("handover", frames, 0, "vga"), path)
+        camera = zenoh_latency(seconds, path)
+    return {**camera, "synthetic": zenoh_latency(seconds)}
 
 
 CHROMIUM = "/usr/bin/chromium"
