@@ -35,7 +35,7 @@ a frame has a handful of regions.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -557,13 +557,20 @@ SPLIT_REACH_M = 0.05  # a region comes this near a healthy skeleton's hand joint
 
 def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
                     hands: list[np.ndarray], shape: tuple[int, int], cfg: HandConfig, offset_m: float,
-                    band_m: tuple[float, float] = (0.0, np.inf)) -> list[Hypothesis]:
+                    band_m: tuple[float, float] = (0.0, np.inf), robot_m: np.ndarray | None = None,
+                    shoulders: Sequence[np.ndarray] = ()) -> list[Hypothesis]:
     """Where a healthy skeleton puts a hand that no candidate stands for, the skin region that
     reaches it (a hand merged with a skin-coloured sleeve or thigh into one region with no free
     end) is split there: its points within half a hand's length of the joint are a candidate. The
     hand joint says where along the region the hand is; the skin says where exactly. Where only
-    skin too little to be kept as a region reaches it, those points are the candidate."""
+    skin too little to be kept as a region reaches it, those points are the candidate. Where what
+    reaches it is too small for a whole hand, it is that hand partly hidden, if it lies on the
+    robot's side of the body (nearer ``robot_m`` than every one of the ``shoulders``): a hand going
+    behind the back shows a sliver of wrist at the body's edge, on the far side."""
     out: list[Hypothesis] = []
+    robot = None if robot_m is None else np.asarray(robot_m, dtype=np.float64)
+    body_m = min((float(np.linalg.norm(np.asarray(s) - robot)) for s in shoulders), default=np.inf) \
+        if robot is not None else -np.inf
     for h in hands:
         if any(hy.reason is None and float(np.linalg.norm(hy.position - h)) < 0.5 * cfg.length_m for hy in hyps):
             continue
@@ -586,7 +593,12 @@ def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: n
             # Cut by the border but no longer than a hand, where the skeleton puts one: the fingers are
             # what is cut off, not more arm.
             hyp.reason = None
-        if hyp.reason is None:
+            hyp.detail = "split from a larger region at the skeleton's hand"
+        elif hyp.reason == "too small" and robot is not None and float(np.linalg.norm(hyp.position - robot)) < body_m:
+            # Less of it seen than of a whole hand, where the skeleton puts one: the rest is hidden
+            # (behind a box, the robot's arm, the other hand); what is seen is that hand.
+            hyp.reason, hyp.detail = None, "partly hidden: what is seen of a hand where the skeleton puts one"
+        elif hyp.reason is None:
             hyp.detail = "split from a larger region at the skeleton's hand"
         out.append(hyp)
     return out

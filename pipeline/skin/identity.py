@@ -9,8 +9,11 @@ The followed hand is a Kalman track (``track.HandTrack``). Each frame:
    search that covered its place and missed it takes one back);
 3. a confirmed track nearer the robot than the followed hand by ``hand.switch_margin_m`` takes
    over (the person's other hand came nearer), as does any confirmed track when the followed hand
-   is not seen. With no followed hand at all, a candidate seen ``hand.acquire_frames`` frames in a
-   row, or one that a healthy skeleton hand agrees with, is taken up.
+   is not seen (at once if a healthy skeleton hand agrees with it, unless another healthy skeleton
+   hand is still within the followed track's gate: then the followed hand may only be hidden, by
+   the robot's arm or an object, and the other waits as many searches as a new hand needs).
+   With no followed hand at all, a candidate seen ``hand.acquire_frames`` frames in a row, or one
+   that a healthy skeleton hand agrees with, is taken up.
 
 So an object or another person that shows up far from the followed hand has to earn it over several
 frames and can never take over in a one-frame jump; what a healthy skeleton put away from both arms
@@ -195,11 +198,22 @@ class HandIdentity:
                 return self._take(t, min(nearer, key=dist), followed, cfg)
             return followed
         if prediction is not None:
-            # The followed hand is not seen: after as many searches as a new hand needs to be confirmed
-            # (at once if a healthy skeleton hand agrees), a confirmed one takes over.
             self.misses += 1
-            agreed = [h for h in confirmed if _agrees(h, skeleton_hands)]
-            pool = agreed if self.misses < cfg.confirm_frames else confirmed
+            held = self._held(prediction, skeleton_hands, cfg)
+            if self.misses >= cfg.confirm_frames:
+                # Missed as many times as a new hand needs to be confirmed: a confirmed one takes over.
+                pool = confirmed
+            elif held is None:
+                # Not seen, and no healthy skeleton hand where it was: one the skeleton agrees with
+                # takes over at once.
+                pool = [h for h in confirmed if _agrees(h, skeleton_hands)]
+            else:
+                # Not seen, but a healthy skeleton hand is still where it was predicted: hidden (the
+                # robot's arm, an object in front of it), perhaps not gone. The other hand waits its
+                # turn like one the skeleton does not vouch for, unless it is nearer the robot by the
+                # margin, as it would take over from a seen hand.
+                limit = float(np.linalg.norm(held - robot_m)) - cfg.switch_margin_m
+                pool = [h for h in confirmed if dist(h) < limit]
             if pool:
                 return self._take(t, min(pool, key=dist), None, cfg)
         if prediction is None:
@@ -215,6 +229,16 @@ class HandIdentity:
             if ready:
                 return self._take(t, min(ready, key=dist), None, cfg)
         return None
+
+    @staticmethod
+    def _held(prediction: tuple[np.ndarray, np.ndarray], skeleton_hands: Sequence[np.ndarray],
+              cfg: HandConfig) -> np.ndarray | None:
+        """The healthy skeleton hand within the followed track's gate (its prediction, plus three
+        predicted standard deviations), if any: the followed hand is there, unseen by the skin."""
+        pos, cov = prediction
+        gate = cfg.gate_m + 3.0 * float(np.sqrt(max(float(np.linalg.eigvalsh(cov).max()), 0.0)))
+        near = [s for s in skeleton_hands if float(np.linalg.norm(s - pos)) <= gate]
+        return min(near, key=lambda s: float(np.linalg.norm(s - pos))) if near else None
 
     @staticmethod
     def _same_limb(h: Hypothesis, followed: Hypothesis) -> bool:

@@ -360,7 +360,8 @@ class SkinNode:
                           (sc.depth.near_m, sc.depth.far_m))
         if arms is not None:
             hyps += skeleton_splits(hyps, pts, su, sv, cl, arms.hands, frame.shape, cfg.hand, sc.palm_offset_m,
-                                    (sc.depth.near_m, sc.depth.far_m))
+                                    (sc.depth.near_m, sc.depth.far_m), np.asarray(cfg.robot.camera_position_m),
+                                    [c[0] for c in arms.chains])
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
 
         def covered(p: np.ndarray) -> bool:

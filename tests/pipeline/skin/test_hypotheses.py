@@ -241,6 +241,34 @@ def test_a_hand_seen_end_on_in_pieces_too_small_to_keep_is_taken_where_a_healthy
     assert skeleton_splits([], pts, u, v, cl, [joint + np.array([0.3, 0.0, 0.0])], (480, 640), CFG, 0.0) == []
 
 
+def test_a_hand_mostly_hidden_is_what_is_seen_of_it_where_a_healthy_skeleton_puts_it() -> None:
+    # Fingers over the top edge of a box (or past the robot's arm): 5 x 1.5 cm of skin, too little
+    # for a whole hand, so rejected on its own; where a healthy skeleton puts a hand, it is that hand.
+    rng = np.random.default_rng(2)
+    pts = np.stack([rng.uniform(0.33, 0.38, 300), rng.uniform(-0.13, -0.115, 300),
+                    1.15 + rng.normal(0, 0.002, 300)], axis=1).astype(np.float32)
+    u = (525 * pts[:, 0] / pts[:, 2] + 320).astype(np.int64)
+    v = (525 * pts[:, 1] / pts[:, 2] + 240).astype(np.int64)
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    hyps = hypotheses(pts, u, v, cl, lambda i: np.zeros(i.size, bool), (480, 640), CFG, 0.0)
+    assert [h.reason for h in hyps] == ["too small"]
+    joint = np.array([0.36, -0.10, 1.16])
+    robot = np.array([0.5, 0.3, 0.7])  # beside the camera, in front of the person
+    shoulders = [np.array([0.2, -0.35, 1.4]), np.array([-0.2, -0.35, 1.4])]
+
+    def split(j: np.ndarray, sh: list[np.ndarray]) -> list:
+        return skeleton_splits(hyps, pts, u, v, cl, [j], (480, 640), CFG, 0.0, robot_m=robot, shoulders=sh)
+
+    [hand] = split(joint, shoulders)
+    assert hand.reason is None and "partly hidden" in (hand.detail or "")
+    assert np.linalg.norm(hand.position - joint) < 0.05
+    # Controls: no skeleton hand there (it is elsewhere, or the skeleton is not healthy), or the
+    # sliver lies beyond the shoulders as seen from the robot (a wrist going behind the back).
+    assert split(joint + np.array([0.0, 0.3, 0.0]), shoulders) == []
+    [behind] = split(joint, [np.array([0.4, 0.1, 0.85]), np.array([0.1, 0.1, 0.85])])
+    assert behind.reason == "too small"
+
+
 def test_an_open_hand_at_the_end_of_a_forearm_is_placed_at_its_palm_not_its_middle() -> None:
     # A bare forearm along +x ending in a flat open hand (palm centred at x = 0.40, fingers out to
     # x = 0.53), seen face-on 1.5 m away: half of what is seen of the hand is fingers.

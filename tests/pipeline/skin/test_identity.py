@@ -74,6 +74,43 @@ def test_when_the_followed_hand_is_not_seen_a_confirmed_one_waits_its_turn() -> 
     assert got[-1] is not None and np.allclose(got[-1].position, other)
 
 
+def test_a_hidden_hand_the_skeleton_still_holds_is_not_given_up_at_once() -> None:
+    """The followed hand is hidden (the robot's arm passes in front of it) while a healthy skeleton
+    still puts it where it was predicted: the other hand, confirmed and agreeing with the skeleton,
+    waits as many searches as a new hand needs; without that skeleton hand it takes over at once
+    (the hand is gone)."""
+    hand, other = np.array([0.0, 0.0, 1.5]), np.array([-0.4, 0.3, 1.7])  # the other one farther from the robot
+
+    def run(held: bool) -> list[Hypothesis | None]:
+        ident = HandIdentity()
+        for k in range(5):
+            ident.choose(k * 0.033, [hyp(tuple(hand)), hyp(tuple(other))], None if k == 0 else (hand, COV), ROBOT,
+                         [hand, other], everywhere, CFG, 0.5)
+        bones = [hand + 0.02, other] if held else [other]
+        return [ident.choose((5 + k) * 0.033, [hyp(tuple(other))], (hand, COV), ROBOT, bones, everywhere, CFG, 0.5)
+                for k in range(CFG.confirm_frames)]
+
+    held = run(held=True)
+    assert all(g is None for g in held[:-1])
+    assert held[-1] is not None and np.allclose(held[-1].position, other)
+    gone = run(held=False)
+    assert gone[0] is not None and np.allclose(gone[0].position, other)
+
+
+def test_a_hidden_hand_gives_way_to_a_hand_nearer_the_robot() -> None:
+    """Held by the skeleton, the hidden hand is still compared as if seen: a hand nearer the robot
+    takes over once confirmed."""
+    hand, nearer = np.array([0.0, 0.0, 1.5]), np.array([0.3, 0.3, 0.9])
+    ident = HandIdentity()
+    for k in range(3):
+        ident.choose(k * 0.033, [hyp(tuple(hand))], None if k == 0 else (hand, COV), ROBOT, [hand], everywhere,
+                     CFG, 0.5)
+    got = [ident.choose((3 + k) * 0.033, [hyp(tuple(nearer))], (hand, COV), ROBOT, [hand + 0.02], everywhere, CFG,
+                        0.5) for k in range(CFG.confirm_frames)]
+    assert all(g is None for g in got[:-1])  # it earns the hand over several frames
+    assert got[-1] is not None and np.allclose(got[-1].position, nearer)
+
+
 def test_an_embedded_candidate_never_starts_a_track_on_its_own_but_keeps_one() -> None:
     def patch(p: tuple[float, float, float]) -> Hypothesis:
         h = hyp(p)
