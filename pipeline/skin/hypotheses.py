@@ -568,9 +568,11 @@ def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: n
     robot's side of the body (nearer ``robot_m`` than every one of the ``shoulders``): a hand going
     behind the back shows a sliver of wrist at the body's edge, on the far side."""
     out: list[Hypothesis] = []
+    # How near the robot the body is (its nearer shoulder): a partly hidden hand must be nearer still.
     robot = None if robot_m is None else np.asarray(robot_m, dtype=np.float64)
-    body_m = min((float(np.linalg.norm(np.asarray(s) - robot)) for s in shoulders), default=np.inf) \
-        if robot is not None else -np.inf
+    body_m = -np.inf
+    if robot is not None:
+        body_m = min((float(np.linalg.norm(np.asarray(s) - robot)) for s in shoulders), default=np.inf)
     for h in hands:
         if any(hy.reason is None and float(np.linalg.norm(hy.position - h)) < 0.5 * cfg.length_m for hy in hyps):
             continue

@@ -66,6 +66,11 @@ class Denial:
         return iw * ih / (area - iw * ih) >= SAME_IOU
 
 
+def _gate(prediction: tuple[np.ndarray, np.ndarray], cfg: HandConfig) -> float:
+    """The followed track's gate: ``hand.gate_m`` plus three predicted standard deviations."""
+    return cfg.gate_m + 3.0 * float(np.sqrt(max(float(np.linalg.eigvalsh(prediction[1]).max()), 0.0)))
+
+
 def _agrees(h: Hypothesis, skeleton_hands: Sequence[np.ndarray]) -> bool:
     """Does a healthy skeleton hand agree with candidate ``h``?"""
     return any(float(np.linalg.norm(s - h.position)) <= AGREE_M for s in skeleton_hands)
@@ -139,8 +144,8 @@ class HandIdentity:
         if prediction is None:
             self.followed_id = None
         elif valid:
-            pos, cov = prediction
-            gate = cfg.gate_m + 3.0 * float(np.sqrt(max(float(np.linalg.eigvalsh(cov).max()), 0.0)))
+            pos = prediction[0]
+            gate = _gate(prediction, cfg)
             # An embedded candidate (weaker evidence) continues the track only near the prediction
             # itself: not within a gate grown while the hand was unseen (the stub of an arm beside
             # the torso, after the hand went behind the back).
@@ -235,8 +240,7 @@ class HandIdentity:
               cfg: HandConfig) -> np.ndarray | None:
         """The healthy skeleton hand within the followed track's gate (its prediction, plus three
         predicted standard deviations), if any: the followed hand is there, unseen by the skin."""
-        pos, cov = prediction
-        gate = cfg.gate_m + 3.0 * float(np.sqrt(max(float(np.linalg.eigvalsh(cov).max()), 0.0)))
+        pos, gate = prediction[0], _gate(prediction, cfg)
         near = [s for s in skeleton_hands if float(np.linalg.norm(s - pos)) <= gate]
         return min(near, key=lambda s: float(np.linalg.norm(s - pos))) if near else None
 
