@@ -550,11 +550,14 @@ class SkinNode:
         tell; before that, from a face the skeleton or the head finder vouches for. Never from
         clothing, an object or another person: those are outside the silhouette."""
         sc = cfg.skin
-        if not sc.adaptive.enabled or s.skin is None or s.cand is None:
+        # The face is sought among the depth band's pixels, not the skin ones: under a light that puts
+        # the whole person outside the ranges (cool, dim) no skin is found at all, and that is when
+        # the face must seed them.
+        if not sc.adaptive.enabled or s.cand is None:
             return
-        su, sv, _ = s.skin
         hyp = s.followed
-        if hyp is not None:
+        if hyp is not None and s.skin is not None:
+            su, sv, _ = s.skin
             if hyp.extremity or not hyp.confirmed or (arms is not None and (hyp.arm_distance_m or 0.0) > 0.15):
                 return
             stride = max(1, round(sc.stride * frame.shape[1] / 640))

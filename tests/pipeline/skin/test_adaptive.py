@@ -31,3 +31,19 @@ def test_a_vouched_for_face_seeds_the_ranges_until_a_hand_is_learnt() -> None:
         else:
             on_a_hand.append(False)
     assert np.mean(on_a_hand) >= 0.8
+
+
+def test_the_face_seeds_the_ranges_also_when_no_skin_is_found_at_all() -> None:
+    # Random-suite episode 113 (suite seed 0): dark skin under dim, cool light (hand and face at
+    # Cr ~131, below the untuned 135), a healthy skeleton. The depth band has no skin pixel to
+    # cluster, so the face must be sought among the band's pixels, not the skin ones (before: no
+    # position in any of its 90 frames).
+    from pipeline.sources.episodes import Episode
+    from tests.pipeline.scenes import run
+
+    on_a_hand = []
+    for _, truth, res in run(Episode(0, 113), 30):
+        hands = truth.hands[np.isfinite(truth.hands).all(axis=1)]
+        on_a_hand.append(res.object_m is not None and hands.size > 0 and
+                         float(np.linalg.norm(hands - np.asarray(res.object_m), axis=1).min()) < 0.10)
+    assert np.mean(on_a_hand) >= 0.8
