@@ -10,12 +10,33 @@ import asyncio
 import json
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import psutil
 
 from server.latency import free_port, served
+
+
+def replay_source(recording: Path) -> dict[str, Any]:
+    """The ``source`` config that replays ``recording`` at 30 Hz, looped, as a camera feeds it."""
+    return {"kind": "replay", "path": str(recording), "loop": True, "realtime": True}
+
+
+@contextmanager
+def handover_recording(frames: int) -> Iterator[tuple[Any, Path]]:
+    """The synthetic ``handover`` scene, ``frames`` VGA frames, rendered once and saved to a
+    temporary file: (the recording, its path), removed on exit."""
+    from pipeline.recording import save_recording
+    from pipeline.sources.synthetic import synth_recording
+
+    rec = synth_recording("handover", frames, 0, "vga")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "handover_vga.npz"
+        save_recording(rec, path)
+        yield rec, path
 
 
 def _tree_cpu_s(proc: psutil.Process) -> float:
@@ -54,7 +75,7 @@ def live_cpu(recording: Path, clients: tuple[int, ...] = (1, 20), seconds: float
     """Per client count: CPU ms of the server tree per published frame, and the rate it published."""
     import httpx
 
-    cfg = {"source": {"kind": "replay", "path": str(recording), "loop": True, "realtime": True}, **(extra or {})}
+    cfg = {"source": replay_source(recording), **(extra or {})}
     with served(cfg) as (port, proc):
         base = f"http://127.0.0.1:{port}"
         ps = psutil.Process(proc.pid)
@@ -99,13 +120,8 @@ def measure_live(frames: int = 90, seconds: float = 10.0, clients: tuple[int, ..
     import cv2
 
     from pipeline.bench import floor_cost
-    from pipeline.recording import save_recording
-    from pipeline.sources.synthetic import synth_recording
 
-    rec = synth_recording("handover", frames, 0, "vga")
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "handover_vga.npz"
-        save_recording(rec, path)
+    with handover_recording(frames) as (rec, path):
         cv2.setNumThreads(1)
         floor = floor_cost([rec.frame(i) for i in range(len(rec))])
         track = track_cost(path)
@@ -131,7 +147,7 @@ def zenoh_latency(seconds: float = 10.0, recording: Path | None = None) -> dict[
     lat: list[float] = []
     cfg: dict[str, Any] = {"zenoh": {"enabled": True, "mode": "peer", "listen": [ep]}}
     if recording is not None:
-        cfg["source"] = {"kind": "replay", "path": str(recording), "loop": True, "realtime": True}
+        cfg["source"] = replay_source(recording)
     with served(cfg, ready=lambda h: h["state"] == "tracking" and h["zenoh"]["state"] == "connected"):
         conf = zenoh.Config()
         conf.insert_json5("mode", '"client"')
@@ -166,12 +182,7 @@ def zenoh_latencies(frames: int = 90, seconds: float = 20.0) -> dict[str, Any]:
     """The Zenoh figures of ``handtrack bench``: from a camera's publish (the server replaying a VGA
     recording at 30 Hz, as a camera driver feeds it) and, for comparison, with the synthetic scene
     rendered on the same two cores as the server and the subscriber."""
-    from pipeline.recording import save_recording
-    from pipeline.sources.synthetic import synth_recording
-
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "handover_vga.npz"
-        save_recording(synth_recording("handover", frames, 0, "vga"), path)
+    with handover_recording(frames) as (_, path):
         camera = zenoh_latency(seconds, path)
     return {**camera, "synthetic": zenoh_latency(seconds)}
 

@@ -204,11 +204,10 @@ class HandIdentity:
             return followed
         if prediction is not None:
             self.misses += 1
-            held = self._held(prediction, skeleton_hands, cfg)
             if self.misses >= cfg.confirm_frames:
                 # Missed as many times as a new hand needs to be confirmed: a confirmed one takes over.
                 pool = confirmed
-            elif held is None:
+            elif (held := self._held(prediction, skeleton_hands, cfg)) is None:
                 # Not seen, and no healthy skeleton hand where it was: one the skeleton agrees with
                 # takes over at once.
                 pool = [h for h in confirmed if _agrees(h, skeleton_hands)]
