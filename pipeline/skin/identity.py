@@ -18,7 +18,10 @@ The followed hand is a Kalman track (``track.HandTrack``). Each frame:
 So an object or another person that shows up far from the followed hand has to earn it over several
 frames and can never take over in a one-frame jump; what a healthy skeleton put away from both arms
 (``DENIED``) stays no hand once the skeleton is lost or frozen, as long as it has not moved (its
-image box and depth, ``Denial``): it neither continues, starts nor takes over a track; a candidate
+image box and depth, ``Denial``) or, moving, is still the same thing: seen in every search since,
+never farther than a tentative track's gate from where it was (another person's hand the skeleton
+said is not on the followed person's arms stays another person's hand). It neither continues,
+starts nor takes over a track; a candidate
 embedded in a surface at its depth or a nearer one (``Hypothesis.embedded``) can go on being the
 followed hand (within the bare gate) but never start or take over without a healthy skeleton hand
 agreeing; the original's "nearest the robot" choice is kept among the hands that did.
@@ -44,7 +47,12 @@ AGREE_M = 0.10  # a skeleton hand this close to a candidate agrees with it
 SAME_IOU = 0.5
 STILL_M = 0.05
 DENIAL_KEEP_S = 2.0  # a verdict not matched for this long is forgotten
+FOLLOW_GAP_S = 0.2  # a verdict follows a moving candidate only if matched this recently (identity over time)
 DENIED = ("not on an arm", "on the forearm")  # the skeleton's verdicts
+# ... of which this one follows a thing that moves: far from both arms, another person's hand or an
+# object. The forearm moves with the hand it leads to, and once the skeleton is gone the two cannot
+# be told apart: that verdict holds only where it was given.
+FOLLOWED_VERDICT = "not on an arm"
 DENIED_DETAIL = "a healthy skeleton said it is no hand, and it has not moved since"
 
 
@@ -55,6 +63,17 @@ class Denial:
     bbox: tuple[int, int, int, int]
     z_m: float
     last_t: float
+    position_m: np.ndarray
+    verdict: str = FOLLOWED_VERDICT
+
+    def follows(self, h: Hypothesis, t: float) -> bool:
+        """Is ``h`` the thing this verdict was on, moved since: matched in the last ``FOLLOW_GAP_S``
+        and within a tentative track's gate of where it was then?"""
+        return (self.verdict == FOLLOWED_VERDICT and 0.0 < t - self.last_t <= FOLLOW_GAP_S
+                and float(np.linalg.norm(h.position - self.position_m)) <= TENTATIVE_GATE_M)
+
+    def seen(self, h: Hypothesis, t: float) -> None:
+        self.bbox, self.z_m, self.last_t, self.position_m = h.bbox, h.surface_z, t, h.position.copy()
 
     def same(self, h: Hypothesis) -> bool:
         a, b = self.bbox, h.bbox
@@ -111,23 +130,44 @@ class HandIdentity:
         return self._next - 1
 
     def _denied(self, t: float, hyps: Sequence[Hypothesis]) -> set[int]:
-        """Record this frame's skeleton verdicts; the ``id`` of every valid candidate that one still
-        holds for (it has not moved since)."""
+        """Record this frame's skeleton verdicts (each where it was given: a new one where its thing
+        moved); the ``id`` of every valid candidate that one still holds for because it has not
+        moved since."""
         out: set[int] = set()
         for h in hyps:
             if h.reason in DENIED or h.reason is None:
                 d = next((d for d in self.denials if d.same(h)), None)
                 if h.reason in DENIED:
                     if d is None:
-                        self.denials.append(Denial(h.bbox, h.surface_z, t))
+                        self.denials.append(Denial(h.bbox, h.surface_z, t, h.position.copy(), str(h.reason)))
                     else:
-                        d.bbox, d.z_m, d.last_t = h.bbox, h.surface_z, t
+                        d.seen(h, t)
+                        d.verdict = str(h.reason)
                 elif d is not None:
-                    d.last_t = t
-                    out.add(id(h))
-                    h.detail = h.detail or DENIED_DETAIL
+                    d.seen(h, t)
+                    self._deny(h, out)
         self.denials = [d for d in self.denials if t - d.last_t <= DENIAL_KEEP_S]
         return out
+
+    def _moved_denied(self, t: float, others: Sequence[Hypothesis], out: set[int]) -> None:
+        """Add to ``out`` the candidates (not the followed hand: its own identity comes first) that
+        carry a verdict while moving: each verdict at most once, nearest first."""
+        pairs = sorted(((float(np.linalg.norm(h.position - d.position_m)), i, j)
+                        for i, h in enumerate(others) if id(h) not in out
+                        for j, d in enumerate(self.denials) if d.follows(h, t)))
+        used_h: set[int] = set()
+        used_d: set[int] = set()
+        for _, i, j in pairs:
+            if i not in used_h and j not in used_d:
+                used_h.add(i)
+                used_d.add(j)
+                self.denials[j].seen(others[i], t)
+                self._deny(others[i], out)
+
+    @staticmethod
+    def _deny(h: Hypothesis, out: set[int]) -> None:
+        out.add(id(h))
+        h.detail = h.detail or DENIED_DETAIL
 
     def choose(self, t: float, hyps: Sequence[Hypothesis], prediction: tuple[np.ndarray, np.ndarray] | None,
                robot_m: np.ndarray, skeleton_hands: Sequence[np.ndarray], covered: object, cfg: HandConfig,
@@ -160,6 +200,8 @@ class HandIdentity:
         for tr in self.tentative.values():
             tr.seen_now = False
         others = [h for h in valid if h is not followed]
+        if not skeleton_hands:  # a healthy skeleton judges afresh what it sees now
+            self._moved_denied(t, others, denied)
         free = dict(self.tentative)
         for h in sorted(others, key=lambda x: float(np.linalg.norm(x.position - robot_m))):
             best: Tentative | None = None

@@ -191,6 +191,31 @@ def test_a_denied_candidate_that_moves_is_judged_afresh() -> None:
     assert got is not None
 
 
+def test_another_persons_hand_the_skeleton_denied_stays_denied_while_it_moves() -> None:
+    """Another person's hand, "not on an arm" of the followed person while the skeleton was healthy,
+    keeps moving once the skeleton is lost: seen in every search, never more than a tentative
+    track's gate from where it was, it is still the same hand and never takes over (the followed
+    hand has gone out of sight). The control: the same hand with no verdict does."""
+    hand = np.array([0.0, 0.0, 1.5])
+
+    def run(skeleton_said: bool) -> list[tuple[float, ...]]:
+        ident, pred, picks = HandIdentity(), None, []
+        for k in range(24):
+            t = k * 0.033
+            other = (0.45 - 0.02 * k, 0.35, 0.8)  # waving towards the followed hand, 2 cm per frame
+            box = (400 - 10 * k, 300, 430 - 10 * k, 330)  # its image box moves with it
+            verdict = "not on an arm" if skeleton_said and k < 5 else None  # the skeleton is lost at k = 5
+            hyps = [boxed(other, box, verdict)] + ([boxed(tuple(hand), (100, 100, 130, 130))] if k < 8 else [])
+            got = ident.choose(t, hyps, None if pred is None else (pred, COV), ROBOT, [], everywhere, CFG, 0.5)
+            if got is not None:
+                pred = got.position
+                picks.append(tuple(np.round(got.position, 2)))
+        return picks
+
+    assert set(run(skeleton_said=True)) == {tuple(np.round(hand, 2))}
+    assert any(p != tuple(np.round(hand, 2)) for p in run(skeleton_said=False))
+
+
 def test_another_part_of_the_followed_hands_own_region_never_takes_over() -> None:
     """The elbow of a bare arm (a tip of the same skin region as the followed hand) is nearer the
     robot; it is the same limb, seen, not the other hand coming nearer."""
