@@ -52,6 +52,10 @@ CUT_MAX = 0.6  # a candidate cut by the image border that shows this much of a h
 CONTINUES_MAX = 0.3  # a tip more than this much attached to what goes on is not the end of anything
 ATTACH_DEPTH_M = 0.035  # a non-skin neighbour this close in depth is the same surface (sleeve, hair)
 ATTACH_CELLS = 2  # ... when within this many sampling-grid cells (a rolled cuff stands off the skin)
+# ... and when it is a surface: at least this many of its 8 grid neighbours are non-skin at its depth
+# too. Single pixels that fail the colour test (sensor noise on skin near a range limit, the shaded
+# rim of a fist) are speckle on the skin, not a sleeve it goes on into.
+SURFACE_MIN = 3
 PIECE_MIN_M = 0.14  # a region this long that goes on at both ends is a piece of a limb, not a hand
 PIECE_END = 0.6  # ... at each end, this share of the points goes on
 OCCLUDER_M = 0.05  # a neighbour this much nearer the camera hides where the region goes on
@@ -242,6 +246,20 @@ class BandGrid:
         return BandGrid(other, near, stride)
 
 
+def _surface(other: np.ndarray) -> np.ndarray:
+    """``other`` (non-skin depth per grid cell, 0: none) keeping only the cells that are part of a
+    surface: ``SURFACE_MIN`` of their 8 neighbours are non-skin within ``ATTACH_DEPTH_M`` of them."""
+    p = np.pad(other, 1)
+    h, w = other.shape
+    support = np.zeros(other.shape, dtype=np.uint8)
+    for dv in (-1, 0, 1):
+        for du in (-1, 0, 1):
+            if du or dv:
+                n = p[1 + dv:1 + dv + h, 1 + du:1 + du + w]
+                support += (n > 0) & (np.abs(n - other) < ATTACH_DEPTH_M)
+    return np.where((other > 0) & (support >= SURFACE_MIN), other, 0.0).astype(np.float32)
+
+
 def attached_points(u: np.ndarray, v: np.ndarray, z: np.ndarray,
                     grid: BandGrid) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """For each skin point (u, v, z) of a region: does the surface go on next to it (within
@@ -258,14 +276,16 @@ def attached_points(u: np.ndarray, v: np.ndarray, z: np.ndarray,
     # The window of the grid around the region (padded coordinates: cell + c).
     g0u, g0v = int(u.min()) // stride, int(v.min()) // stride
     g1u, g1v = int(u.max()) // stride + 2 * c + 1, int(v.max()) // stride + 2 * c + 1
-    other = grid.other[g0v:g1v, g0u:g1u]
+    other = _surface(grid.other[g0v:g1v, g0u:g1u])
     near = grid.near[g0v:g1v, g0u:g1u].copy()
     gu, gv = u // stride - g0u + c, v // stride - g0v + c
     near[gv, gu] = np.inf  # the region's own nearer part (the rim of a tilted palm) hides nothing of it
     own = np.zeros(other.shape, dtype=np.uint8)
     own[gv, gu] = 1
     # Only the outline can touch anything: a cell of the region holds none of the band's other pixels.
-    outline = cv2.erode(own, np.ones((2 * c + 1, 2 * c + 1), np.uint8))[gv, gu] == 0
+    # (Single cells the colour test missed inside it are holes of speckle, not its outline: closed first.)
+    closed = cv2.morphologyEx(own, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+    outline = cv2.erode(closed, np.ones((2 * c + 1, 2 * c + 1), np.uint8))[gv, gu] == 0
     k = np.flatnonzero(outline)
     ku, kv, kz = gu[k], gv[k], z[k]
     k_same = np.zeros(k.size, dtype=bool)

@@ -324,6 +324,33 @@ def test_a_patch_whose_outline_is_a_surface_at_its_depth_is_embedded() -> None:
     assert g.embedded(np.arange(n))
 
 
+def test_pixels_failing_the_colour_test_on_a_fist_are_no_surface_it_goes_on_into() -> None:
+    """A fist in the air at 0.85 m whose colour lies near a range limit: sensor noise makes one pixel
+    in ten fail the colour test, scattered over it and its rim. Those are speckle on the skin, not a
+    same-depth surface: its outline is not attached. The control: a sleeve (a solid band of non-skin
+    at its depth) along one side is."""
+    rng = np.random.default_rng(7)
+    vv, uu = np.mgrid[200:260:2, 300:360:2]
+    u, v = uu.ravel(), vv.ravel()
+    inside = (u - 330) ** 2 + (v - 230) ** 2 <= 28**2
+    fail = inside & (rng.random(u.size) < 0.1)
+    bu, bv, bz = u[inside], v[inside], np.full(int(inside.sum()), 0.85, np.float32)
+    skin = ~fail[inside]
+    wv, wu = np.mgrid[180:280:2, 280:380:2]  # the wall far behind, all round
+    wall = (wu - 330) ** 2 + (wv - 230) ** 2 > 28**2
+    bu = np.concatenate([bu, wu[wall]])
+    bv = np.concatenate([bv, wv[wall]])
+    bz = np.concatenate([bz, np.full(int(wall.sum()), 3.2, np.float32)])
+    skin = np.concatenate([skin, np.zeros(int(wall.sum()), bool)])
+    fu, fv, fz = bu[skin & (bz < 1)], bv[skin & (bz < 1)], bz[skin & (bz < 1)]
+    same, _, _, outline = attached_points(fu, fv, fz, BandGrid.of(bu, bv, bz, skin, (480, 640), 2))
+    assert float(same[outline].mean()) < 0.1
+    sleeve = (bu >= 350) & (bz > 3)  # the wall behind the right side is a sleeve at the fist's depth now
+    bz2 = np.where(sleeve, np.float32(0.86), bz)
+    same, _, _, outline = attached_points(fu, fv, fz, BandGrid.of(bu, bv, bz2, skin, (480, 640), 2))
+    assert same[outline & (fu >= 352)].mean() > 0.8 and not same[outline & (fu <= 310)].any()
+
+
 def test_a_box_seen_at_its_corner_is_two_planes_and_a_fist_is_not() -> None:
     # A 15 cm skin-coloured box turned 45 degrees: two faces, thick as a whole (the flat test cannot
     # see it), but every point on one of two planes. A fist and a curved palm are not.
