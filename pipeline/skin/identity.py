@@ -53,7 +53,7 @@ DENIED = ("not on an arm", "on the forearm")  # the skeleton's verdicts
 # object. The forearm moves with the hand it leads to, and once the skeleton is gone the two cannot
 # be told apart: that verdict holds only where it was given.
 FOLLOWED_VERDICT = "not on an arm"
-DENIED_DETAIL = "a healthy skeleton said it is no hand, and it has not moved since"
+DENIED_DETAIL = "a healthy skeleton said it is no hand, and it has been seen since without a jump"
 
 
 @dataclass

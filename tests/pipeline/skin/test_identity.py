@@ -6,7 +6,7 @@ import numpy as np
 
 from pipeline.config import HandConfig
 from pipeline.skin.hypotheses import Hypothesis
-from pipeline.skin.identity import HandIdentity
+from pipeline.skin.identity import DENIED_DETAIL, HandIdentity
 
 CFG = HandConfig()
 ROBOT = np.array([0.5, 0.4, 0.5])
@@ -198,6 +198,8 @@ def test_another_persons_hand_the_skeleton_denied_stays_denied_while_it_moves() 
     hand has gone out of sight). The control: the same hand with no verdict does."""
     hand = np.array([0.0, 0.0, 1.5])
 
+    details: list[str | None] = []
+
     def run(skeleton_said: bool) -> list[tuple[float, ...]]:
         ident, pred, picks = HandIdentity(), None, []
         for k in range(24):
@@ -207,12 +209,14 @@ def test_another_persons_hand_the_skeleton_denied_stays_denied_while_it_moves() 
             verdict = "not on an arm" if skeleton_said and k < 5 else None  # the skeleton is lost at k = 5
             hyps = [boxed(other, box, verdict)] + ([boxed(tuple(hand), (100, 100, 130, 130))] if k < 8 else [])
             got = ident.choose(t, hyps, None if pred is None else (pred, COV), ROBOT, [], everywhere, CFG, 0.5)
+            details.append(hyps[0].detail)
             if got is not None:
                 pred = got.position
                 picks.append(tuple(np.round(got.position, 2)))
         return picks
 
     assert set(run(skeleton_said=True)) == {tuple(np.round(hand, 2))}
+    assert details[-1] == DENIED_DETAIL  # the status page says why it is still no hand
     assert any(p != tuple(np.round(hand, 2)) for p in run(skeleton_said=False))
 
 
