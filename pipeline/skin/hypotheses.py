@@ -590,9 +590,8 @@ def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: n
     out: list[Hypothesis] = []
     # How near the robot the body is (its nearer shoulder): a partly hidden hand must be nearer still.
     robot = None if robot_m is None else np.asarray(robot_m, dtype=np.float64)
-    body_m = -np.inf
-    if robot is not None:
-        body_m = min((float(np.linalg.norm(np.asarray(s) - robot)) for s in shoulders), default=np.inf)
+    body_m = np.inf if robot is None else min((float(np.linalg.norm(np.asarray(s) - robot)) for s in shoulders),
+                                              default=np.inf)
     for h in hands:
         if any(hy.reason is None and float(np.linalg.norm(hy.position - h)) < 0.5 * cfg.length_m for hy in hyps):
             continue

@@ -17,8 +17,9 @@ The followed hand is a Kalman track (``track.HandTrack``). Each frame:
 
 So an object or another person that shows up far from the followed hand has to earn it over several
 frames and can never take over in a one-frame jump; what a healthy skeleton put away from both arms
-(``DENIED``) stays no hand once the skeleton is lost or frozen, as long as it has not moved (its
-image box and depth, ``Denial``) or, moving, is still the same thing: seen in every search since,
+(``DENIED``) stays no hand once the skeleton is lost or frozen, as long as it has not jumped (its
+image box overlaps the one it was last seen with by half, at that depth: ``Denial``) or, moving
+faster, is still the same thing: seen in every search since,
 never farther than a tentative track's gate from where it was (another person's hand the skeleton
 said is not on the followed person's arms stays another person's hand). It neither continues,
 starts nor takes over a track; a candidate
@@ -64,7 +65,7 @@ class Denial:
     z_m: float
     last_t: float
     position_m: np.ndarray
-    verdict: str = FOLLOWED_VERDICT
+    verdict: str  # which of ``DENIED``: only ``FOLLOWED_VERDICT`` follows a thing that moves
 
     def follows(self, h: Hypothesis, t: float) -> bool:
         """Is ``h`` the thing this verdict was on, moved since: matched in the last ``FOLLOW_GAP_S``
@@ -131,8 +132,8 @@ class HandIdentity:
 
     def _denied(self, t: float, hyps: Sequence[Hypothesis]) -> set[int]:
         """Record this frame's skeleton verdicts (each where it was given: a new one where its thing
-        moved); the ``id`` of every valid candidate that one still holds for because it has not
-        moved since."""
+        jumped); the ``id`` of every valid candidate that one still holds for because it has not
+        jumped since (``Denial.same``: its box overlaps the one last seen by half, at that depth)."""
         out: set[int] = set()
         for h in hyps:
             if h.reason in DENIED or h.reason is None:

@@ -205,7 +205,9 @@ def test_another_persons_hand_the_skeleton_denied_stays_denied_while_it_moves() 
         for k in range(24):
             t = k * 0.033
             other = (0.45 - 0.02 * k, 0.35, 0.8)  # waving towards the followed hand, 2 cm per frame
-            box = (400 - 10 * k, 300, 430 - 10 * k, 330)  # its image box moves with it
+            # Its image box moves with it, by more than half its width per frame: the verdict is not
+            # held by the box overlapping the last one, only by following the hand.
+            box = (400 - 16 * k, 300, 430 - 16 * k, 330)
             verdict = "not on an arm" if skeleton_said and k < 5 else None  # the skeleton is lost at k = 5
             hyps = [boxed(other, box, verdict)] + ([boxed(tuple(hand), (100, 100, 130, 130))] if k < 8 else [])
             got = ident.choose(t, hyps, None if pred is None else (pred, COV), ROBOT, [], everywhere, CFG, 0.5)
