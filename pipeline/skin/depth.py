@@ -27,8 +27,11 @@ def depth_candidates(
     lo = max(int(np.ceil(near_m * 1000.0)), 1)
     hi = int(np.floor(far_m * 1000.0))
     mask = (sub >= lo) & (sub <= hi)
-    iy, ix = np.nonzero(mask)
-    z_m = sub[iy, ix].astype(np.float32) * np.float32(0.001)
+    # Flat indices, then rows and columns: the same row-major order as np.nonzero, at less cost.
+    flat = np.flatnonzero(mask)
+    iy, ix = np.divmod(flat, sub.shape[1])
+    z_m = np.take(sub.reshape(-1) if sub.flags.c_contiguous else sub.ravel(), flat).astype(np.float32)
+    z_m *= np.float32(0.001)
     if stride > 1:
         iy *= stride
         ix *= stride
@@ -44,3 +47,12 @@ def back_project(u: np.ndarray, v: np.ndarray, z_m: np.ndarray, K: np.ndarray) -
     x = (u.astype(np.float32) - np.float32(cx)) * z_m / np.float32(fx)
     y = (v.astype(np.float32) - np.float32(cy)) * z_m / np.float32(fy)
     return np.stack([x, y, z_m], axis=1)
+
+
+def pixels_at(image: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``image[v, u]`` for an (H, W, C) image: a take on its flat view, several times cheaper than
+    fancy indexing on two axes for the tens of thousands of depth-band pixels of a frame."""
+    if not image.flags.c_contiguous:
+        return image[v, u]
+    flat = image.reshape(-1, image.shape[2]) if image.ndim == 3 else image.reshape(-1)
+    return np.take(flat, v * image.shape[1] + u, axis=0)

@@ -16,7 +16,7 @@ from pipeline.skin.adaptive import ThresholdTuner
 from pipeline.skin.calibrate import PersonCalibrator, face_pixels, model_of
 from pipeline.skin.clusters import euclidean_clusters
 from pipeline.skin.colour import PersonModel, balance, person_mask, skin_mask, white_balance_gains
-from pipeline.skin.depth import back_project, depth_candidates
+from pipeline.skin.depth import back_project, depth_candidates, pixels_at
 from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, head_shape
@@ -222,7 +222,7 @@ class SkinNode:
         u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
         vv, uu = np.mgrid[-(-v0 // stride) * stride:v1:stride, -(-u0 // stride) * stride:u1:stride]
         uu, vv = uu.ravel(), vv.ravel()
-        colour_ok = self._colour_test(cfg, frame, frame.rgb[vv, uu])
+        colour_ok = self._colour_test(cfg, frame, pixels_at(frame.rgb, uu, vv))
         uu, vv = uu[colour_ok], vv[colour_ok]
         d = frame.depth_mm[vv, uu]
         band = (d > 0) & (d >= sc.depth.near_m * 1000) & (d <= sc.depth.far_m * 1000)
@@ -306,7 +306,7 @@ class SkinNode:
             where = " in the search region" if roi is not None else ""
             cand = None
             return empty(f"no depth reading in range {sc.depth.near_m}-{sc.depth.far_m} m{where}")
-        is_skin = self._colour_test(cfg, frame, frame.rgb[v, u])
+        is_skin = self._colour_test(cfg, frame, pixels_at(frame.rgb, u, v))
         su, sv, sz = u[is_skin], v[is_skin], z[is_skin]
         n_skin = int(sz.size)
         if n_skin == 0:
@@ -566,10 +566,13 @@ class SkinNode:
             grid[(sv[hyp.idx] - v0) // stride, (su[hyp.idx] - u0) // stride] = 1
             closed = cv2.morphologyEx(grid, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))  # the holes, not beyond
             u, v, z = s.cand
-            box = (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1) & (np.abs(z - hyp.surface_z) < 0.05)
+            # The band's pixels come in row-major order: the box's rows are one slice of them.
+            a, b = np.searchsorted(v, (v0, v1 + 1))
+            u, v, z = u[a:b], v[a:b], z[a:b]
+            box = (u >= u0) & (u <= u1) & (np.abs(z - hyp.surface_z) < 0.05)
             bu, bv = u[box], v[box]
             inside = closed[(bv - v0) // stride, (bu - u0) // stride] > 0
-            self.tuner.update(sc, self._balanced(cfg, frame, frame.rgb[bv[inside], bu[inside]]))
+            self.tuner.update(sc, self._balanced(cfg, frame, pixels_at(frame.rgb, bu[inside], bv[inside])))
             return
         if self.tuner.hand_updates > 0:
             return  # the hand's own colour, once learnt, is the better sample: the face only seeds
