@@ -42,6 +42,7 @@ def _run(app: Any, cfg: Config, host: str, port: int, log_level: str) -> int:
 
     # The WebSocket ping catches clients that stopped reading: no pong within the timeout, closed.
     uvicorn.run(app, host=host, port=port, log_level=log_level, ws="websockets-sansio",
+                ws_per_message_deflate=False,  # small JSON messages: compression costs more CPU than it saves bytes
                 ws_ping_interval=cfg.server.client_timeout_s, ws_ping_timeout=cfg.server.client_timeout_s,
                 ws_max_size=cfg.server.max_body_bytes, h11_max_incomplete_event_size=cfg.server.max_body_bytes)
     return 0

@@ -56,8 +56,20 @@ def test_hand_stream_tracks_the_synthetic_hand_within_3cm(server: ServerProcess)
     assert abs(msgs[-1]["stamp"] - time.time()) < 2.0  # capture time, wall clock
 
 
+def test_streams_are_not_compressed(server: ServerProcess) -> None:
+    # A hand message is ~300 bytes of JSON: per-message deflate would save little on a LAN and costs
+    # CPU per client per frame (measured: 20 clients 6.6 -> 5.9 ms of server CPU per frame without
+    # it). The client offers it (websockets does by default); the server declines.
+    with connect(server.ws_base + "/ws/hand", open_timeout=5) as ws:
+        assert "permessage-deflate" in (ws.request.headers.get("Sec-WebSocket-Extensions") or "")
+        assert ws.response.headers.get("Sec-WebSocket-Extensions") is None
+        assert json.loads(ws.recv(timeout=5))["topic"] == "/hand_followed"
+
+
 def test_health_reports_every_node(server: ServerProcess) -> None:
-    h = server.wait_health(lambda h: h["state"] == "tracking", 10)
+    # Rates are over the last 2 s of outputs: read them once the graph has run that long (right
+    # after the start, a few frames close together read as more than 40 Hz).
+    h = server.wait_health(lambda h: h["state"] == "tracking" and h["nodes"]["capture"]["processed"] >= 60, 15)
     assert h["reason"] is None
     assert {"capture", "skeleton", "skin", "selector", "publish_hand"} <= set(h["nodes"])
     for name in ("capture", "skin", "selector"):
