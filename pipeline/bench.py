@@ -300,6 +300,11 @@ def report(result: dict[str, Any]) -> str:
                          f"{live['floor']['p50_ms']:.2f} ms), {v['published_hz']:.1f} Hz published")
         lines.append(f"- `track` on the same recording: {tr['ms_per_frame']:.2f} ms per frame ({tr['fps']:.0f} "
                      f"frames/s, {live['track_over_floor']:.1f}x the floor)")
+        comp = live.get("compute")
+        if comp:
+            lines.append(f"- the nodes' compute on the same frames, CPU per frame p50: back to back "
+                         f"{comp['back_to_back']['p50_ms']:.2f} ms, paced at 30 Hz with the core idle between "
+                         f"frames (as live) {comp['paced']['p50_ms']:.2f} ms ({comp['paced_over_back_to_back']:.2f}x)")
     zen = result.get("zenoh")
     if zen:
         lines.append(f"- Zenoh, from the server's publish to a subscriber on loopback, the server replaying VGA at "

@@ -115,6 +115,43 @@ def track_cost(recording: Path) -> dict[str, Any]:
     return {"ms_per_frame": round(1000 * dt / len(rec), 3), "fps": round(len(rec) / dt, 1), "frames": len(rec)}
 
 
+def paced_compute(frames: list[Any], period_s: float = 1 / 30, passes: int = 2) -> dict[str, Any]:
+    """The nodes' compute per frame (skeleton, skin, selector; CPU time of this thread) with the
+    frames back to back, as the benchmark times them, and paced at the camera's period with the
+    thread asleep in between, as live. A core that idled between frames computes the same frame
+    more slowly (caches, branch predictors and its clock are no longer warm): the live server's
+    CPU per frame includes that, which no engine overhead explains."""
+    import numpy as np
+
+    from pipeline.config import Config
+    from pipeline.select import SelectorNode
+    from pipeline.skeleton import SkeletonNode
+    from pipeline.skin.node import SkinNode
+
+    cfg = Config()
+    out: dict[str, Any] = {}
+    for name, gap in (("back_to_back", 0.0), ("paced", period_s), ("back_to_back_again", 0.0)):
+        sk, skin, sel = SkeletonNode(), SkinNode(), SelectorNode()
+        skin.open()
+        cpu: list[float] = []
+        for rep in range(passes):
+            for f in frames:
+                c0 = time.thread_time()
+                j = sk.process(cfg, f)
+                sel.process(cfg, skin.process(cfg, f, j, None), j)
+                if rep:
+                    cpu.append(time.thread_time() - c0)
+                if gap:
+                    time.sleep(gap)
+        a = np.asarray(cpu) * 1000.0
+        out[name] = {"p50_ms": round(float(np.median(a)), 3), "mean_ms": round(float(a.mean()), 3)}
+    # Back to back before and after the paced run (the machine's load drifts): their mean.
+    back = round((out["back_to_back"]["p50_ms"] + out.pop("back_to_back_again")["p50_ms"]) / 2, 3)
+    out["back_to_back"]["p50_ms"] = back
+    out["paced_over_back_to_back"] = round(out["paced"]["p50_ms"] / back, 2)
+    return out
+
+
 def measure_live(frames: int = 90, seconds: float = 10.0, clients: tuple[int, ...] = (1, 20)) -> dict[str, Any]:
     """The live-path figures of ``handtrack bench``: server CPU per frame, ``track``, the floor."""
     import cv2
@@ -123,11 +160,13 @@ def measure_live(frames: int = 90, seconds: float = 10.0, clients: tuple[int, ..
 
     with handover_recording(frames) as (rec, path):
         cv2.setNumThreads(1)
-        floor = floor_cost([rec.frame(i) for i in range(len(rec))])
+        recorded = [rec.frame(i) for i in range(len(rec))]
+        floor = floor_cost(recorded)
+        paced = paced_compute(recorded)
         track = track_cost(path)
         live = live_cpu(path, clients, seconds)
     floor_ms = floor["p50_ms"]
-    return {"floor": floor, "track": track, "server": live,
+    return {"floor": floor, "compute": paced, "track": track, "server": live,
             "server_over_floor": {k: round(v["cpu_ms_per_frame"] / floor_ms, 2) for k, v in live.items()},
             "track_over_floor": round(track["ms_per_frame"] / floor_ms, 2)}
 
