@@ -87,7 +87,7 @@ class FrozenJoints:
         return frozenset(frozen)
 
 
-JITTER_WINDOW = 15  # frames (half a second at 30 Hz) over which a hand joint's jitter is measured
+JITTER_WINDOW = 15  # frames (half a second at 30 Hz) over which a hand joint's jitter is measured (odd)
 CHI2_3_MEDIAN = 2.366  # median of a chi-square with 3 degrees of freedom
 
 
@@ -122,7 +122,8 @@ class JointJitter:
                 if len(h) == 3:
                     d2 = h[2] - 2.0 * h[1] + h[0]
                     self._d2.setdefault(j, deque(maxlen=JITTER_WINDOW)).append(float(d2 @ d2))
-        return {j: math.sqrt(float(np.median(q)) / (6.0 * CHI2_3_MEDIAN))
+        # The median of an odd-sized window is its middle value (np.median's, without its machinery).
+        return {j: math.sqrt(sorted(q)[JITTER_WINDOW // 2] / (6.0 * CHI2_3_MEDIAN))
                 for j, q in self._d2.items() if len(q) == JITTER_WINDOW}
 
 
