@@ -58,8 +58,8 @@ def test_hand_stream_tracks_the_synthetic_hand_within_3cm(server: ServerProcess)
 
 def test_streams_are_not_compressed(server: ServerProcess) -> None:
     # A hand message is ~300 bytes of JSON: per-message deflate would save little on a LAN and costs
-    # CPU per client per frame (measured: 20 clients 6.6 -> 5.9 ms of server CPU per frame without
-    # it). The client offers it (websockets does by default); the server declines.
+    # a zlib call per client per frame (a small saving, within this machine's noise when measured).
+    # The client offers it (websockets does by default); the server declines.
     with connect(server.ws_base + "/ws/hand", open_timeout=5) as ws:
         assert "permessage-deflate" in (ws.request.headers.get("Sec-WebSocket-Extensions") or "")
         assert ws.response.headers.get("Sec-WebSocket-Extensions") is None
