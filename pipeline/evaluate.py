@@ -357,9 +357,11 @@ def write_report(rows: Sequence[Row], traces: Sequence[Trace], out: Path, elapse
 def run_eval(scenarios: str, frames: int | None, seeds: int, config: Config, report: Path | None,
              progress: Callable[[str], None] | None = None, random_episodes: int | None = None,
              random_seed: int = 0, jobs: int | None = None,
-             only: Sequence[int] | None = None) -> tuple[list[Row], dict[str, Any] | None]:
+             only: Sequence[int] | None = None,
+             sensor: str = "as_rendered") -> tuple[list[Row], dict[str, Any] | None]:
     """The named scenarios (``scenarios``: all, none or a comma-separated list) and, with
-    ``random_episodes``, the random suite; writes the report when ``report`` is given."""
+    ``random_episodes``, the random suite (its frames degraded as ``sensor`` says: ``suite.SENSORS``);
+    writes the report when ``report`` is given."""
     names = [] if scenarios == "none" else list(SCENARIOS) if scenarios == "all" else [
         s.strip() for s in scenarios.split(",") if s.strip()]
     unknown = [s for s in names if s not in SCENARIOS]
@@ -381,7 +383,8 @@ def run_eval(scenarios: str, frames: int | None, seeds: int, config: Config, rep
                 k = int(text.split("/", 1)[0])
                 progress(f"{done + k}/{done + random_episodes} random episodes")
 
-        random, _ = run_suite(random_episodes, random_seed, frames or 90, config, jobs=jobs, progress=step, only=only)
+        random, _ = run_suite(random_episodes, random_seed, frames or 90, config, jobs=jobs, progress=step, only=only,
+                              sensor=sensor)
     if report is not None:
         write_report(rows, traces, report, time.perf_counter() - t0, config, random)
     return rows, random

@@ -13,6 +13,9 @@ with the episode's robot position, and every frame is scored against the render'
 
 The same figures are given per drawn condition (``by_condition``), so a failure shows its cause,
 and per episode (the worst ones are listed in the report). Episodes run in parallel processes.
+
+``sensor`` degrades every rendered frame before tracking (``SENSORS``): a check of how the rules'
+constants, set for a Kinect-class sensor, hold on a worse or different one; the truth is unchanged.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import numpy as np
 
 from pipeline.config import Config, apply_patch
 from pipeline.evaluate import positions, run_jobs
+from pipeline.sensors import SENSORS, degrade
 
 ON_HAND_M = 0.10
 LABEL_RADIUS_M = 0.12
@@ -85,7 +89,7 @@ def landed_on(est: np.ndarray, pts: np.ndarray, cls: np.ndarray, hand_visible: b
 
 
 def run_episode(seed: int, index: int, frames: int, config_json: dict[str, Any],
-                resolution: str = "vga") -> EpisodeScore:
+                resolution: str = "vga", sensor: str = "as_rendered") -> EpisodeScore:
     """Render, track and score one episode (picklable: runs in a worker process)."""
     import cv2
 
@@ -98,7 +102,8 @@ def run_episode(seed: int, index: int, frames: int, config_json: dict[str, Any],
     config = validate_config(config_json)
     ep = Episode(seed, index, resolution, config.source.fps)
     rendered = [ep.render(i) for i in range(frames)]
-    rec = Recording.from_frames([f for f, _ in rendered])
+    rng = np.random.default_rng([seed, index, 7])
+    rec = Recording.from_frames([degrade(f, sensor, rng) for f, _ in rendered])
     cfg = apply_patch(config, {"robot": {"position_m": list(ep.robot_c)}})
     run = asyncio.run(run_offline(rec, cfg, ("/hand_followed", "/object")))
     est = positions(run.messages["/hand_followed"])
@@ -206,8 +211,10 @@ def episode_summary(s: EpisodeScore) -> dict[str, Any]:
 
 def run_suite(episodes: int, seed: int, frames: int, config: Config, jobs: int | None = None,
               progress: Callable[[str], None] | None = None, only: Sequence[int] | None = None,
-              resolution: str = "vga") -> tuple[dict[str, Any], list[EpisodeScore]]:
+              resolution: str = "vga", sensor: str = "as_rendered") -> tuple[dict[str, Any], list[EpisodeScore]]:
     """Run episodes 0..episodes-1 (or ``only``) of suite ``seed``; the report's ``random`` object."""
+    if sensor not in SENSORS:
+        raise ValueError(f"unknown sensor {sensor!r} (one of {', '.join(SENSORS)})")
     indices = list(only) if only is not None else list(range(episodes))
     cfg_json = config.model_dump(mode="json")
     if progress is not None:
@@ -217,7 +224,7 @@ def run_suite(episodes: int, seed: int, frames: int, config: Config, jobs: int |
         if progress is not None:
             progress(f"{k}/{len(indices)} episodes")
 
-    scores = run_jobs(run_episode, [(seed, i, frames, cfg_json, resolution) for i in indices], jobs, done)
+    scores = run_jobs(run_episode, [(seed, i, frames, cfg_json, resolution, sensor) for i in indices], jobs, done)
     overall = figures(scores)
     times = np.concatenate([np.asarray(s.frame_ms) for s in scores]) * 1000 if scores else np.zeros(0)
     per_episode = [episode_summary(s) for s in scores]
@@ -225,7 +232,7 @@ def run_suite(episodes: int, seed: int, frames: int, config: Config, jobs: int |
                                                e["availability"] if np.isfinite(e["availability"]) else 101,
                                                -(e["p95_cm"] if np.isfinite(e["p95_cm"]) else 0)))
     result = {
-        "seed": seed, "frames_per_episode": frames, **overall,
+        "seed": seed, "frames_per_episode": frames, "sensor": sensor, **overall,
         "frame_ms_p50": round(float(np.percentile(times, 50)), 2) if times.size else math.nan,
         "targets": check(overall),
         "by_condition": by_condition(scores),
@@ -243,8 +250,10 @@ def markdown(result: dict[str, Any]) -> str:
 
     cols = ("episodes", "frames", "availability", "median_cm", "p95_cm", "face_frames", "object_frames",
             "body_frames", "false_rate")
+    sensor = result.get("sensor", "as_rendered")
     lines = [f"## Random suite (seed {result['seed']}, {result['episodes']} episodes x "
-             f"{result['frames_per_episode']} frames)", "",
+             f"{result['frames_per_episode']} frames" + (f", sensor {sensor}" if sensor != "as_rendered" else "")
+             + ")", "",
              "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols),
              "| " + " | ".join(f(result[c]) for c in cols) + " |", ""]
     missed = [t for t in result["targets"] if t["met"] is False]

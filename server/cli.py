@@ -11,6 +11,7 @@ from typing import Any, TextIO
 
 from pipeline.config import Config, ConfigError, load_config
 from pipeline.recording import RecordingError
+from pipeline.sensors import SENSORS
 from pipeline.sources.scenes import ALL_SCENARIOS, SCENARIOS
 
 
@@ -176,7 +177,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     try:
         rows, random = run_eval(scenarios, args.frames, args.seeds, cfg, Path(args.report) if args.report else None,
                                 progress=bar, random_episodes=args.random, random_seed=args.seed,
-                                jobs=args.jobs, only=only)
+                                jobs=args.jobs, only=only, sensor=args.sensor)
     except ValueError as exc:
         bar.close()
         print(f"handtrack: error: {exc}", file=sys.stderr)
@@ -392,6 +393,8 @@ def parser() -> argparse.ArgumentParser:
                    help="also score N random episodes (the random scene suite)")
     e.add_argument("--seed", type=int, default=0, help="seed of the random suite")
     e.add_argument("--episodes", default=None, help="only these random episodes (comma-separated indices)")
+    e.add_argument("--sensor", default="as_rendered", choices=list(SENSORS),
+                   help="degrade the random episodes' frames: " + "; ".join(f"{k}: {v}" for k, v in SENSORS.items()))
     e.add_argument("--jobs", type=_positive, default=None, help="worker processes (default: cores)")
     e.add_argument("--multicam", nargs="?", const="docs/multicam/cam0.yaml,docs/multicam/cam1.yaml", default=None,
                    metavar="CONFIGS", help="instead: several cameras on one shared world (comma-separated camera "

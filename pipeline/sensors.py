@@ -1,0 +1,48 @@
+"""Sensor variants for the random suite (``handtrack eval --random N --sensor S``): each rendered frame
+degraded before tracking, the truth unchanged. The rules' constants were set for a Kinect-class
+sensor (its depth noise model, its resolution); these variants show how they hold on a worse or
+different one."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+# What ``sensor`` does to each frame (the episode's own sensor model is applied first):
+SENSORS = {
+    "as_rendered": "the episode's own sensor (depth noise 0.7-1.6 x Kinect-class, colour noise 2-5)",
+    "upscaled": "twice the resolution (1280 x 960: colour bilinear, depth nearest, intrinsics scaled)",
+    "depth_noise": "more depth noise: a further 1.5 mm + 3 mm x (z - 0.4 m)^2 standard deviation",
+    "depth_holes": "one depth pixel in 20 without a reading, at random",
+    "colour_noise": "a further colour noise of standard deviation 6 per channel",
+}
+
+
+def degrade(frame: Any, sensor: str, rng: np.random.Generator) -> Any:
+    """``frame`` as the ``sensor`` variant would deliver it (``SENSORS``)."""
+    import dataclasses
+
+    import cv2
+
+    if sensor == "as_rendered":
+        return frame
+    if sensor == "upscaled":
+        K = frame.K.copy()
+        K[:2] *= 2.0
+        K[:2, 2] += 0.5  # pixel centres: (u + 0.5) * 2 - 0.5
+        return dataclasses.replace(
+            frame, K=K, rgb=cv2.resize(frame.rgb, None, fx=2, fy=2, interpolation=cv2.INTER_LINEAR),
+            depth_mm=cv2.resize(frame.depth_mm, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST))
+    if sensor == "depth_noise":
+        d = frame.depth_mm.astype(np.float32)
+        sd = 1.5 + 3.0 * np.maximum(d / 1000.0 - 0.4, 0.0) ** 2
+        noisy = np.where(d > 0, np.clip(d + rng.normal(0.0, 1.0, d.shape) * sd, 1, 65535), 0)
+        return dataclasses.replace(frame, depth_mm=noisy.astype(np.uint16))
+    if sensor == "depth_holes":
+        return dataclasses.replace(frame, depth_mm=np.where(rng.random(frame.depth_mm.shape) < 0.05, 0,
+                                                            frame.depth_mm).astype(np.uint16))
+    if sensor == "colour_noise":
+        rgb = frame.rgb.astype(np.float32) + rng.normal(0.0, 6.0, frame.rgb.shape)
+        return dataclasses.replace(frame, rgb=np.clip(rgb, 0, 255).astype(np.uint8))
+    raise ValueError(f"unknown sensor {sensor!r} (one of {', '.join(SENSORS)})")

@@ -1,0 +1,76 @@
+"""The random suite's sensor variants: each degrades a frame as it says, and the truth stays valid."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.sensors import SENSORS, degrade
+from pipeline.sources.episodes import Episode
+
+
+@pytest.fixture(scope="module")
+def frame():  # type: ignore[no-untyped-def]
+    return Episode(0, 3).render(10)[0]
+
+
+def test_the_episodes_own_sensor_is_left_as_it_is(frame) -> None:  # type: ignore[no-untyped-def]
+    assert degrade(frame, "as_rendered", np.random.default_rng(0)) is frame
+
+
+def test_upscaled_frames_see_the_same_points_where_the_intrinsics_say(frame) -> None:  # type: ignore[no-untyped-def]
+    up = degrade(frame, "upscaled", np.random.default_rng(0))
+    assert up.rgb.shape == (960, 1280, 3) and up.depth_mm.shape == (960, 1280)
+    # A pixel's 3D point (from the original's depth and intrinsics) projects into the upscaled frame
+    # at a pixel with the same depth and colour.
+    vs, us = np.nonzero(frame.depth_mm[200:280, 280:360])
+    v, u = 200 + int(vs[0]), 280 + int(us[0])
+    z = frame.depth_mm[v, u] / 1000.0
+    p = np.array([(u - frame.K[0, 2]) * z / frame.K[0, 0], (v - frame.K[1, 2]) * z / frame.K[1, 1], z])
+    uu, vv = up.K[0, 0] * p[0] / p[2] + up.K[0, 2], up.K[1, 1] * p[1] / p[2] + up.K[1, 2]
+    assert (uu, vv) == pytest.approx((2 * u + 0.5, 2 * v + 0.5))
+    assert up.depth_mm[int(vv), int(uu)] == frame.depth_mm[v, u]
+    assert np.array_equal(up.hand_gt_m, frame.hand_gt_m, equal_nan=True)  # the truth is in metres: unchanged
+
+
+def test_depth_holes_take_one_reading_in_twenty_and_add_none(frame) -> None:  # type: ignore[no-untyped-def]
+    out = degrade(frame, "depth_holes", np.random.default_rng(1)).depth_mm
+    had = frame.depth_mm > 0
+    lost = had & (out == 0)
+    assert 0.04 < lost.sum() / had.sum() < 0.06
+    assert np.array_equal(out[had & ~lost], frame.depth_mm[had & ~lost]) and not (out[~had] > 0).any()
+
+
+def test_depth_noise_grows_with_distance_and_keeps_missing_readings_missing(frame) -> None:  # type: ignore[no-untyped-def]
+    out = degrade(frame, "depth_noise", np.random.default_rng(2)).depth_mm.astype(np.float64)
+    d = frame.depth_mm.astype(np.float64)
+    assert not (out[d == 0] > 0).any()
+    for lo, hi in ((1.0, 1.5), (2.5, 3.5)):
+        sel = (d >= lo * 1000) & (d < hi * 1000)
+        zm = float(np.median(d[sel])) / 1000
+        expected = 1.5 + 3.0 * (zm - 0.4) ** 2  # mm, as SENSORS says
+        assert float(np.std(out[sel] - d[sel])) == pytest.approx(expected, rel=0.25)
+
+
+def test_colour_noise_stays_an_image(frame) -> None:  # type: ignore[no-untyped-def]
+    out = degrade(frame, "colour_noise", np.random.default_rng(3)).rgb
+    assert out.dtype == np.uint8 and out.shape == frame.rgb.shape
+    assert 3.0 < float(np.abs(out.astype(np.int16) - frame.rgb).mean()) < 6.0
+
+
+def test_an_unknown_sensor_is_refused_before_any_work() -> None:
+    from pipeline.config import Config
+    from pipeline.suite import run_suite
+
+    with pytest.raises(ValueError, match=r"unknown sensor 'kinect2'.*as_rendered"):
+        run_suite(1, 0, 3, Config(), sensor="kinect2")
+    assert set(SENSORS) == {"as_rendered", "upscaled", "depth_noise", "depth_holes", "colour_noise"}
+
+
+def test_the_suite_reports_the_sensor_it_ran() -> None:
+    from pipeline.config import Config
+    from pipeline.suite import markdown, run_suite
+
+    result, scores = run_suite(1, 0, 4, Config(), jobs=1, sensor="upscaled")
+    assert result["sensor"] == "upscaled" and result["frames"] == 4 and len(scores) == 1
+    assert "sensor upscaled" in markdown(result).splitlines()[0]
