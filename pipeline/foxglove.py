@@ -28,7 +28,7 @@ import numpy as np
 
 from pipeline.config import JOINT_NAMES, Config
 from pipeline.messages import Frame, HandPose, Joints, SkinResult
-from pipeline.skin.depth import back_project, depth_candidates
+from pipeline.skin.depth import back_project, depth_candidates, pixels_at
 
 log = logging.getLogger("handtrack.foxglove")
 
@@ -122,7 +122,7 @@ class FoxgloveSink:
         pts = back_project(u, v, z, frame.K)
         buf = np.zeros((pts.shape[0], 16), np.uint8)
         buf[:, :12] = pts.astype("<f4").view(np.uint8).reshape(-1, 12)
-        buf[:, 12:15] = frame.rgb[v, u]
+        buf[:, 12:15] = pixels_at(frame.rgb, u, v)
         buf[:, 15] = 255
         F = m.PackedElementFieldNumericType
         fields = [m.PackedElementField(name=n, offset=o, type=t) for n, o, t in (

@@ -19,12 +19,19 @@ SENSORS = {
 }
 
 
+def check(sensor: str) -> None:
+    """ValueError naming the variants when ``sensor`` is not one of ``SENSORS``."""
+    if sensor not in SENSORS:
+        raise ValueError(f"unknown sensor {sensor!r} (one of {', '.join(SENSORS)})")
+
+
 def degrade(frame: Any, sensor: str, rng: np.random.Generator) -> Any:
     """``frame`` as the ``sensor`` variant would deliver it (``SENSORS``)."""
     import dataclasses
 
     import cv2
 
+    check(sensor)
     if sensor == "as_rendered":
         return frame
     if sensor == "upscaled":
@@ -42,7 +49,6 @@ def degrade(frame: Any, sensor: str, rng: np.random.Generator) -> Any:
     if sensor == "depth_holes":
         return dataclasses.replace(frame, depth_mm=np.where(rng.random(frame.depth_mm.shape) < 0.05, 0,
                                                             frame.depth_mm).astype(np.uint16))
-    if sensor == "colour_noise":
-        rgb = frame.rgb.astype(np.float32) + rng.normal(0.0, 6.0, frame.rgb.shape)
-        return dataclasses.replace(frame, rgb=np.clip(rgb, 0, 255).astype(np.uint8))
-    raise ValueError(f"unknown sensor {sensor!r} (one of {', '.join(SENSORS)})")
+    assert sensor == "colour_noise"
+    rgb = frame.rgb.astype(np.float32) + rng.normal(0.0, 6.0, frame.rgb.shape)
+    return dataclasses.replace(frame, rgb=np.clip(rgb, 0, 255).astype(np.uint8))

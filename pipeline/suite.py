@@ -30,7 +30,8 @@ import numpy as np
 
 from pipeline.config import Config, apply_patch
 from pipeline.evaluate import positions, run_jobs
-from pipeline.sensors import SENSORS, degrade
+from pipeline.sensors import check as check_sensor
+from pipeline.sensors import degrade
 
 ON_HAND_M = 0.10
 LABEL_RADIUS_M = 0.12
@@ -213,8 +214,7 @@ def run_suite(episodes: int, seed: int, frames: int, config: Config, jobs: int |
               progress: Callable[[str], None] | None = None, only: Sequence[int] | None = None,
               resolution: str = "vga", sensor: str = "as_rendered") -> tuple[dict[str, Any], list[EpisodeScore]]:
     """Run episodes 0..episodes-1 (or ``only``) of suite ``seed``; the report's ``random`` object."""
-    if sensor not in SENSORS:
-        raise ValueError(f"unknown sensor {sensor!r} (one of {', '.join(SENSORS)})")
+    check_sensor(sensor)  # before any work
     indices = list(only) if only is not None else list(range(episodes))
     cfg_json = config.model_dump(mode="json")
     if progress is not None:

@@ -30,7 +30,7 @@ def depth_candidates(
     # Flat indices, then rows and columns: the same row-major order as np.nonzero, at less cost.
     flat = np.flatnonzero(mask)
     iy, ix = np.divmod(flat, sub.shape[1])
-    z_m = np.take(sub.reshape(-1) if sub.flags.c_contiguous else sub.ravel(), flat).astype(np.float32)
+    z_m = np.take(sub.ravel(), flat).astype(np.float32)  # a view when contiguous, else one copy
     z_m *= np.float32(0.001)
     if stride > 1:
         iy *= stride

@@ -529,8 +529,8 @@ class SkinNode:
         if (hyp is not None and s.skin is not None and not hyp.extremity and hyp.confirmed
                 and (arms is None or (hyp.arm_distance_m or 0.0) <= 0.15)):
             su, sv, _ = s.skin
-            self.calibrator.learn(self._balanced(cfg, frame, frame.rgb[sv[hyp.idx], su[hyp.idx]]), frame.stamp_s,
-                                 "hand")
+            hand = pixels_at(frame.rgb, su[hyp.idx], sv[hyp.idx])
+            self.calibrator.learn(self._balanced(cfg, frame, hand), frame.stamp_s, "hand")
         if s.result.roi_px is not None:
             return
         head = self._drop_behind_head(cfg, joints, frame)  # the followed person's: skeleton, else nearest
@@ -588,6 +588,6 @@ class SkinNode:
             return
         u, v, z = s.cand
         sel = (np.abs(u - hu) < r_px) & (np.abs(v - hv) < r_px) & (np.abs(z - (head[2] - 0.08)) < 0.06)
-        self.tuner.update(sc, self._balanced(cfg, frame, frame.rgb[v[sel], u[sel]]), gate_scale=2.5,
+        self.tuner.update(sc, self._balanced(cfg, frame, pixels_at(frame.rgb, u[sel], v[sel])), gate_scale=2.5,
                           pcts=(15.0, 85.0), source="face")
 
