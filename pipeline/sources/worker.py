@@ -58,11 +58,20 @@ class RenderWorker:
         self._proc.start()
 
     def next(self, timeout_s: float = 30.0) -> Frame:
-        try:
-            i, stamp, rgb, depth, K, skel, hand, face, faces = self._queue.get(timeout=timeout_s)
-        except queue.Empty:
-            alive = self._proc.is_alive()
-            raise RuntimeError(f"synthetic render worker {'stalled' if alive else 'died'}") from None
+        # Waited for in short slices: a read in flight when the source is closed (the server
+        # stopping) must end at once, not hold the executor's shutdown for the whole timeout.
+        deadline = time.monotonic() + timeout_s
+        while True:
+            if self._stop.is_set():
+                raise RuntimeError("synthetic render worker closed")
+            try:
+                i, stamp, rgb, depth, K, skel, hand, face, faces = self._queue.get(
+                    timeout=max(0.0, min(0.2, deadline - time.monotonic())))
+                break
+            except queue.Empty:
+                if time.monotonic() >= deadline:
+                    alive = self._proc.is_alive()
+                    raise RuntimeError(f"synthetic render worker {'stalled' if alive else 'died'}") from None
         return Frame(i, stamp, rgb, depth, K, skel, hand, face, faces)
 
     def close(self) -> None:

@@ -58,3 +58,30 @@ async def test_absent_camera_puts_the_graph_in_error_and_keeps_retrying() -> Non
         while g.health()["state"] != "tracking" and time.monotonic() < deadline:
             await asyncio.sleep(0.1)
         assert g.health()["state"] == "tracking"
+
+
+def test_a_read_in_flight_ends_when_the_synthetic_worker_closes() -> None:
+    # The server stopping closes the source while a thread still waits for the next frame; that
+    # wait must end with the source, or the executor's shutdown holds the exit for its whole timeout.
+    import threading
+
+    from pipeline.sources.synthetic import SyntheticSource
+
+    src = SyntheticSource("handover", "qvga", fps=0.2, process=True, wall_clock=True)  # next frame up to 5 s away
+    src.open()
+    errors: list[BaseException] = []
+
+    def read() -> None:
+        try:
+            src.read()
+        except RuntimeError as e:
+            errors.append(e)
+
+    t = threading.Thread(target=read, daemon=True)
+    t.start()
+    time.sleep(0.3)
+    src.close()
+    t.join(timeout=3.0)
+    assert not t.is_alive(), "the read outlived the source by seconds"
+    if errors:  # a frame may have come just in time; otherwise the wait ends with a clear error
+        assert "closed" in str(errors[0])
