@@ -20,6 +20,7 @@ from pipeline.messages import HandPose, HandSource, Joints, SkinResult, Vec3
 LEFT_HAND = JOINT_NAMES.index("left_hand")
 RIGHT_HAND = JOINT_NAMES.index("right_hand")
 SKELETON_SIGMA_M = 0.03  # what a body tracker's hand joint is typically worth (for its covariance)
+HIDDEN_MATCH_M = 0.05  # a skeleton hand this near one the skin branch found hidden is that hand
 
 
 def distance(a: Vec3, b: Vec3) -> float:
@@ -132,7 +133,8 @@ class SelectorNode:
 
     A frame with a skin hand is selected by the configured rule. A frame without one, shortly after
     the last skin hand (less than ``health.wait_timeout_s`` of capture time), gives the skeleton
-    hand only if it still agrees with that last skin hand, else no position. Longer without a skin
+    hand only if it still agrees with that last skin hand and the depth image does not show it hidden
+    (``SkinResult.hidden_hands_m``), else no position. Longer without a skin
     hand is ``waiting``: no invented position, and the skin branch's reason. The skeleton alone never
     becomes the hand: the original published an error and waited when skin input was missing.
     """
@@ -185,9 +187,14 @@ class SelectorNode:
         since = math.inf if self._last_skin is None else skin.stamp_s - self._last_skin[1]
         if since <= cfg.health.wait_timeout_s:
             assert self._last_skin is not None
-            if skel is not None and distance(skel, self._last_skin[0]) <= sel.switch_distance_m:
+            # ... unless the depth image shows that hand hidden (behind the back, behind a box, out of
+            # the frame): a hand nobody can see is not published on the tracker's word alone.
+            hidden = skel is not None and any(distance(skel, h) <= HIDDEN_MATCH_M for h in skin.hidden_hands_m)
+            if skel is not None and not hidden and distance(skel, self._last_skin[0]) <= sel.switch_distance_m:
                 return self._pose(cfg, skin, skel, "skeleton", "tracking", None, skel)
-            return self._pose(cfg, skin, None, None, "tracking", f"no skin hand in this frame: {skin.reason}", skel)
+            why = f"no skin hand in this frame: {skin.reason}" + (
+                "; the skeleton's hand is hidden (the depth image shows a nearer surface there)" if hidden else "")
+            return self._pose(cfg, skin, None, None, "tracking", why, skel)
         self._window.clear()
         return self._pose(cfg, skin, None, None, "waiting", skin.reason or "no skin hand", skel)
 

@@ -56,3 +56,44 @@ def pixels_at(image: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         return image[v, u]
     flat = image.reshape(-1, image.shape[2]) if image.ndim == 3 else image.reshape(-1)
     return np.take(flat, v * image.shape[1] + u, axis=0)
+
+
+# A skeleton hand is hidden when the depth image shows nothing of it and something in front of it:
+# around its image, within a hand's length (HIDDEN_HALF_M) at its depth, less than a fingertip's
+# area (SEEN_AREA_M2, 4 cm^2) lies at its depth (within HAND_DEPTH_M), and most of that window
+# (HIDDEN_FRACTION) is a surface more than HIDDEN_MARGIN_M nearer (fingers pointing at the camera
+# reach about 11 cm ahead of the palm centre, so a hand's own fingers never hide it): a hand behind
+# the back, behind a box. A fingertip peeking out beside the torso is a hand in sight.
+HIDDEN_MARGIN_M = 0.12
+HIDDEN_FRACTION = 0.5
+HIDDEN_HALF_M = 0.10
+HAND_DEPTH_M = 0.08
+SEEN_AREA_M2 = 4e-4
+
+
+def hidden_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> str | None:
+    """Why the point ``p_m`` (a hand joint, camera frame) cannot be seen in this depth image, or
+    None when it may be: outside the image, or hidden behind a nearer surface (``HIDDEN_*``). No
+    depth there (a hole, out of range) is no evidence either way: None."""
+    z = float(p_m[2])
+    if z <= 0.1:
+        return "behind the camera"
+    h, w = depth_mm.shape
+    u = K[0, 0] * float(p_m[0]) / z + K[0, 2]
+    v = K[1, 1] * float(p_m[1]) / z + K[1, 2]
+    if not (0 <= u < w and 0 <= v < h):
+        return "outside the image"
+    ppm = float(K[0, 0]) / z  # pixels per metre at the hand's depth
+    r = max(1, round(HIDDEN_HALF_M * ppm))
+    win = depth_mm[max(0, int(v) - r):int(v) + r + 1, max(0, int(u) - r):int(u) + r + 1]
+    valid = win[win > 0]
+    if valid.size < 0.25 * win.size:
+        return None
+    at_hand = np.count_nonzero(np.abs(valid.astype(np.float32) - z * 1000.0) <= HAND_DEPTH_M * 1000.0)
+    if at_hand >= max(1.0, SEEN_AREA_M2 * ppm * ppm):
+        return None
+    nearer = valid < (z - HIDDEN_MARGIN_M) * 1000.0
+    if np.count_nonzero(nearer) < HIDDEN_FRACTION * valid.size:
+        return None
+    gap = z - float(np.median(valid[nearer])) / 1000.0
+    return f"behind a surface {gap * 100:.0f} cm nearer"

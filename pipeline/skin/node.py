@@ -10,13 +10,13 @@ import cv2
 import numpy as np
 
 from pipeline.config import JOINT_NAMES, Config, SkinConfig
-from pipeline.messages import Candidate, Frame, Joints, SkinResult, vec3
+from pipeline.messages import Candidate, Frame, Joints, SkinResult, Vec3, vec3
 from pipeline.select import FrozenJoints
 from pipeline.skin.adaptive import ThresholdTuner
 from pipeline.skin.calibrate import PersonCalibrator, face_pixels, model_of
 from pipeline.skin.clusters import euclidean_clusters
 from pipeline.skin.colour import PersonModel, balance, person_mask, skin_mask, white_balance_gains
-from pipeline.skin.depth import back_project, depth_candidates, pixels_at
+from pipeline.skin.depth import back_project, depth_candidates, hidden_at, pixels_at
 from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, head_shape
@@ -543,7 +543,20 @@ class SkinNode:
             vel = vec3(self.track.velocity())
             cov = tuple(float(x) for x in self.track.covariance().ravel())
         self.waiting_reason = res.reason if res.object_m is None else None
-        return dataclasses.replace(res, filtered_m=filtered, covariance_m2=cov, velocity_m_s=vel, searched_px=searched)
+        return dataclasses.replace(res, filtered_m=filtered, covariance_m2=cov, velocity_m_s=vel, searched_px=searched,
+                                   hidden_hands_m=self._hidden_hands(cfg, frame, joints))
+
+    @staticmethod
+    def _hidden_hands(cfg: Config, frame: Frame, joints: Joints | None) -> tuple[Vec3, ...]:
+        """The fresh skeleton's hand joints that this depth image shows hidden (``depth.hidden_at``)."""
+        if joints is None or abs(frame.stamp_s - joints.stamp_s) > cfg.selector.skeleton_max_age_s:
+            return ()
+        out = []
+        for j in HANDS:
+            h = joints.get(j)
+            if h is not None and hidden_at(frame.depth_mm, frame.K, np.asarray(h)) is not None:
+                out.append(h)
+        return tuple(out)
 
     def _calibrate(self, cfg: Config, frame: Frame, s: _Search, arms: Arms | None, joints: Joints | None) -> None:
         """``calibration.mode: auto``: learn the person's skin from a vouched-for face (full-frame

@@ -87,6 +87,25 @@ def test_error_and_wait_without_skin() -> None:
     assert p.state == "tracking" and p.position_m is not None and node.waiting_reason is None
 
 
+def test_a_skeleton_hand_the_depth_image_shows_hidden_is_not_published() -> None:
+    # The hand went behind the back: the tracker still puts it 5 cm from the last skin hand, but
+    # the skin branch saw a nearer surface over it (SkinResult.hidden_hands_m).
+    import dataclasses
+
+    cfg = apply_patch(Config(), {"health": {"wait_timeout_s": 0.5}})
+    node = SelectorNode()
+    node.process(cfg, skin(0, 0.0), joints())
+    behind = (0.33, 0.1, 1.24)
+    p = node.process(cfg, dataclasses.replace(skin(1, 0.1, None), hidden_hands_m=(behind,)),
+                     joints(stamp=0.1, left=behind))
+    assert (p.state, p.position_m, p.source) == ("tracking", None, None)
+    assert "hidden" in str(p.reason)
+    # The other hand hidden says nothing about this one.
+    p = node.process(cfg, dataclasses.replace(skin(2, 0.2, None), hidden_hands_m=((-0.3, 0.3, 1.6),)),
+                     joints(stamp=0.2, left=behind))
+    assert p.source == "skeleton" and p.position_m is not None
+
+
 def test_never_any_skin_is_waiting_from_the_start() -> None:
     p = SelectorNode().process(Config(), skin(0, 0.0, None, "no depth reading"), joints())
     assert p.state == "waiting" and p.position_m is None

@@ -25,3 +25,26 @@ def test_back_projection_inverts_the_pinhole() -> None:
     v = K[1, 1] * p[:, 1] / p[:, 2] + K[1, 2]
     out = back_project(u, v, p[:, 2].astype(np.float32), K)
     assert np.allclose(out, p, atol=1e-5)
+
+
+def test_a_point_behind_a_nearer_surface_or_outside_the_image_is_hidden() -> None:
+    from pipeline.skin.depth import hidden_at
+
+    K = np.array([[525.0, 0, 320], [0, 525.0, 240], [0, 0, 1]])
+    d = np.full((480, 640), 1500, np.uint16)  # a wall (a torso) at 1.5 m
+    assert "30 cm nearer" in str(hidden_at(d, K, np.array([0.0, 0.0, 1.8])))  # a hand behind the back
+    # A hand's own fingers pointing at the camera lie up to about 11 cm ahead of its centre: not hidden.
+    assert hidden_at(d, K, np.array([0.0, 0.0, 1.61])) is None
+    assert hidden_at(d, K, np.array([0.0, 0.0, 1.4])) is None  # in front of the wall
+    assert hidden_at(d, K, np.array([2.0, 0.0, 1.0])) == "outside the image"
+    # Fingertips peeking out beside the torso (3 x 3 cm at the hand's depth, 6 cm from its centre): in sight.
+    d2 = d.copy()
+    ppm = 525.0 / 1.8
+    d2[240:240 + round(0.03 * ppm), 320 + round(0.06 * ppm):320 + round(0.09 * ppm)] = 1780
+    assert hidden_at(d2, K, np.array([0.0, 0.0, 1.8])) is None
+    # Beside the torso, with only far background around it: nothing hides it.
+    d3 = d.copy()
+    d3[:, 300:] = 3500
+    assert hidden_at(d3, K, np.array([0.0, 0.0, 1.8])) is None
+    # No depth there: no evidence either way.
+    assert hidden_at(np.zeros_like(d), K, np.array([0.0, 0.0, 1.8])) is None
