@@ -73,7 +73,8 @@ SEEN_AREA_M2 = 4e-4
 
 def hidden_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> str | None:
     """Why the point ``p_m`` (a hand joint, camera frame) cannot be seen in this depth image, or
-    None when it may be: outside the image, or hidden behind a nearer surface (``HIDDEN_*``). No
+    None when it may be: outside the image by more than a hand's length, or hidden behind a nearer
+    surface (``HIDDEN_*``; at the border, over the part of the window inside the image). No
     depth there (a hole, out of range) is no evidence either way: None."""
     z = float(p_m[2])
     if z <= 0.1:
@@ -81,11 +82,14 @@ def hidden_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> str | Non
     h, w = depth_mm.shape
     u = K[0, 0] * float(p_m[0]) / z + K[0, 2]
     v = K[1, 1] * float(p_m[1]) / z + K[1, 2]
-    if not (0 <= u < w and 0 <= v < h):
-        return "outside the image"
     ppm = float(K[0, 0]) / z  # pixels per metre at the hand's depth
     r = max(1, round(HIDDEN_HALF_M * ppm))
-    win = depth_mm[max(0, int(v) - r):int(v) + r + 1, max(0, int(u) - r):int(u) + r + 1]
+    # The window clipped to the image: a hand at the border, its centre just outside, may show there.
+    u0, u1 = max(0, int(np.floor(u)) - r), min(w, int(np.floor(u)) + r + 1)
+    v0, v1 = max(0, int(np.floor(v)) - r), min(h, int(np.floor(v)) + r + 1)
+    if u0 >= u1 or v0 >= v1:
+        return "outside the image"
+    win = depth_mm[v0:v1, u0:u1]
     valid = win[win > 0]
     if valid.size < 0.25 * win.size:
         return None

@@ -37,6 +37,10 @@ def test_a_point_behind_a_nearer_surface_or_outside_the_image_is_hidden() -> Non
     assert hidden_at(d, K, np.array([0.0, 0.0, 1.61])) is None
     assert hidden_at(d, K, np.array([0.0, 0.0, 1.4])) is None  # in front of the wall
     assert hidden_at(d, K, np.array([2.0, 0.0, 1.0])) == "outside the image"
+    # Its centre just beyond the border, the hand still shows at its depth inside the image: in sight.
+    edge = np.full((480, 640), 3000, np.uint16)
+    edge[200:280, :15] = 1000
+    assert hidden_at(edge, K, np.array([-0.63, 0.0, 1.0])) is None
     # Fingertips peeking out beside the torso (3 x 3 cm at the hand's depth, 6 cm from its centre): in sight.
     d2 = d.copy()
     ppm = 525.0 / 1.8
