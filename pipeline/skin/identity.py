@@ -137,6 +137,7 @@ class Tentative:
     hits: int = 1
     seen_now: bool = True
     denied: bool = False  # last seen as what a healthy skeleton said is no hand (``Denial``)
+    whole: int = 0  # frames it was seen whole (not cut by the image border or the depth band)
 
     def update(self, position_m: np.ndarray, t: float) -> None:
         self.position_m, self.last_t, self.hits = position_m.copy(), t, self.hits + 1
@@ -279,6 +280,7 @@ class HandIdentity:
                 del free[best.id]
                 best.update(h.position, t)
             best.seen_now = True
+            best.whole += 0 if h.cut else 1
             best.denied = id(h) in denied
             h.track = best.id
             agree = _agrees(h, skeleton_hands)
@@ -313,8 +315,12 @@ class HandIdentity:
                 pool = confirmed
             elif (held := self._held(prediction, skeleton_hands, cfg)) is None:
                 # Not seen, and no healthy skeleton hand where it was: one the skeleton agrees with
-                # takes over at once.
-                pool = [h for h in confirmed if _agrees(h, skeleton_hands)]
+                # takes over at once, unless it is farther from the robot than the followed hand was
+                # predicted (by the switch margin): the hand nearest the robot, missed for a frame
+                # (erased with the face beside it, hidden for a moment), is not given away to the
+                # one resting farther off; that one waits as many misses as any other.
+                limit = float(np.linalg.norm(prediction[0] - robot_m)) + cfg.switch_margin_m
+                pool = [h for h in confirmed if _agrees(h, skeleton_hands) and dist(h) <= limit]
             else:
                 # Not seen, but a healthy skeleton hand is still where it was predicted: hidden (the
                 # robot's arm, an object in front of it), perhaps not gone. The other hand waits its
@@ -329,9 +335,12 @@ class HandIdentity:
             for h in others:
                 tr_h = self.tentative.get(h.track if h.track is not None else -1)
                 agree = _agrees(h, skeleton_hands)
-                # Cut by the image border, its size is unknown: it needs the skeleton or full confirmation.
+                # Cut by the image border, its size is unknown: it needs the skeleton or full
+                # confirmation. Coming out from behind the border, it is acquired once seen whole
+                # for as many frames as a new hand needs (its size is known only since then).
                 need = cfg.confirm_frames if h.cut else cfg.acquire_frames
-                if agree or (tr_h is not None and tr_h.hits >= need and not h.embedded
+                seen = 0 if tr_h is None else tr_h.hits if h.cut else min(tr_h.hits, tr_h.whole)
+                if agree or (tr_h is not None and seen >= need and not h.embedded
                                            and id(h) not in denied):
                     ready.append(h)
             if ready:
@@ -362,7 +371,8 @@ class HandIdentity:
     def _take(self, t: float, h: Hypothesis, old: Hypothesis | None, cfg: HandConfig) -> Hypothesis:
         """``h`` becomes the followed hand; the previous one (if seen) goes on as a confirmed tentative."""
         if old is not None and self.followed_id is not None:
-            self.tentative[self.followed_id] = Tentative(self.followed_id, old.position.copy(), t, cfg.confirm_frames)
+            self.tentative[self.followed_id] = Tentative(self.followed_id, old.position.copy(), t, cfg.confirm_frames,
+                                                         whole=cfg.confirm_frames)
             old.track, old.confirmed = self.followed_id, True
         self.switched = True
         self.misses = 0

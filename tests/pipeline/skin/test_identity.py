@@ -34,6 +34,19 @@ def test_no_followed_hand_needs_two_frames_or_the_skeleton() -> None:
                         CFG, 0.5) is not None
 
 
+def test_a_thing_coming_out_from_behind_the_border_is_acquired_once_seen_whole_long_enough() -> None:
+    import dataclasses
+
+    ident = HandIdentity()
+    p = (-1.9, 0.0, 3.2)
+    cut = dataclasses.replace(hyp(p, region=1), cut=True)
+    assert ident.choose(0.0, [cut], None, ROBOT, [], everywhere, CFG, 0.5) is None
+    # Now whole for the first frame: its size has been known for one frame only, not acquire_frames.
+    assert ident.choose(0.033, [hyp(p, region=1)], None, ROBOT, [], everywhere, CFG, 0.5) is None
+    got = ident.choose(0.067, [hyp(p, region=1)], None, ROBOT, [], everywhere, CFG, 0.5)
+    assert got is not None and got.confirmed
+
+
 def test_a_newcomer_nearer_the_robot_never_takes_over_in_one_frame() -> None:
     ident = HandIdentity()
     hand = np.array([0.0, 0.0, 1.5])
@@ -77,11 +90,12 @@ def test_when_the_followed_hand_is_not_seen_a_confirmed_one_waits_its_turn() -> 
 def test_a_hidden_hand_the_skeleton_still_holds_is_not_given_up_at_once() -> None:
     """The followed hand is hidden (the robot's arm passes in front of it) while a healthy skeleton
     still puts it where it was predicted: the other hand, confirmed and agreeing with the skeleton,
-    waits as many searches as a new hand needs; without that skeleton hand it takes over at once
-    (the hand is gone)."""
+    waits as many searches as a new hand needs; without that skeleton hand (the hand is gone, or the
+    tracker lost it) it still waits, being farther from the robot: the hand nearest the robot is not
+    given away after one miss. One as near as the followed hand takes over at once."""
     hand, other = np.array([0.0, 0.0, 1.5]), np.array([-0.4, 0.3, 1.7])  # the other one farther from the robot
 
-    def run(held: bool) -> list[Hypothesis | None]:
+    def run(held: bool, other: np.ndarray = other) -> list[Hypothesis | None]:
         ident = HandIdentity()
         for k in range(5):
             ident.choose(k * 0.033, [hyp(tuple(hand)), hyp(tuple(other))], None if k == 0 else (hand, COV), ROBOT,
@@ -94,7 +108,11 @@ def test_a_hidden_hand_the_skeleton_still_holds_is_not_given_up_at_once() -> Non
     assert all(g is None for g in held[:-1])
     assert held[-1] is not None and np.allclose(held[-1].position, other)
     gone = run(held=False)
-    assert gone[0] is not None and np.allclose(gone[0].position, other)
+    assert all(g is None for g in gone[:-1])
+    assert gone[-1] is not None and np.allclose(gone[-1].position, other)
+    as_near = np.array([0.3, -0.3, 1.4])  # no farther from the robot than the followed hand
+    gone = run(held=False, other=as_near)
+    assert gone[0] is not None and np.allclose(gone[0].position, as_near)
 
 
 def test_a_hidden_hand_gives_way_to_a_hand_nearer_the_robot() -> None:
