@@ -37,6 +37,7 @@ from pipeline.skin.track import HandTrack, search_region
 J = {n: i for i, n in enumerate(JOINT_NAMES)}
 HEAD = J["head"]
 HANDS = (J["left_hand"], J["right_hand"])
+CUT_SAME_M = 0.01  # a cut candidate this much longer than the followed hand seen whole is still no longer
 ARMS = tuple((J[f"{s}_shoulder"], J[f"{s}_elbow"], J[f"{s}_hand"]) for s in ("left", "right"))
 # Where the person's hands can be, along the depth: the upper body and the hips (not the legs: seen
 # from a high camera, the feet lie far beyond anything a hand reaches).
@@ -151,10 +152,14 @@ class SkinNode:
         self._since_full = 0
         self._last_followed: tuple[np.ndarray, float] | None = None
         self._gains: tuple[Frame, np.ndarray | None] | None = None  # this frame's white-balance gains
+        # The followed hand's length when last seen whole (not cut), with its track: a candidate the
+        # border cuts where that hand is predicted, no longer than it was, is that hand, not an arm.
+        self._whole_len: tuple[int | None, float] | None = None
 
     def open(self) -> None:
         self.waiting_reason = None
         self._last_followed = None
+        self._whole_len = None
         self.track.reset()
         self.identity.reset()
         self.heads.reset()
@@ -433,9 +438,19 @@ class SkinNode:
         """Reasons from outside the candidate's own shape: heads, detector boxes, head shape, the skeleton."""
         face_boxes = faces.boxes_px if faces is not None else ()
         hf = cfg.face.head
+        whole = self._whole_len
+        known = (whole[1] if whole is not None and pred is not None and whole[0] == self.identity.followed_id
+                 else None)
         for hyp in hyps:
             if hyp.reason not in (None, "too big"):
                 continue
+            # Cut by the border where the followed hand is predicted, and no longer than that hand was
+            # seen whole (an open hand is longer than the cut rule allows a hand to show): that hand,
+            # partly out of the image, not more of an arm.
+            if (known is not None and pred is not None and hyp.cut and hyp.reason == "too big"
+                    and str(hyp.detail).startswith("cut,") and hyp.size[0] <= known + CUT_SAME_M
+                    and float(np.linalg.norm(hyp.position - pred[0])) <= cfg.hand.gate_m):
+                hyp.reason, hyp.detail = None, "cut by the border, no longer than the followed hand seen whole"
             # A candidate a healthy skeleton hand agrees with is that hand, whatever its shape.
             on_hand = arms is not None and bool(arms.near_hand(hyp.position[None, :], ON_HAND_M)[0])
             near_head = any(float(np.linalg.norm(hyp.position - t.position_m)) < cfg.face.radius_m
@@ -526,6 +541,8 @@ class SkinNode:
             searched += s.result.searched_px
         s = self._decide(cfg, frame, s, arms, pred)
         self._since_full = 0 if s.result.roi_px is None else self._since_full + 1
+        if s.followed is not None and not s.followed.cut:
+            self._whole_len = (self.identity.followed_id, float(s.followed.size[0]))
 
         res = s.result
         if res.object_m is not None:

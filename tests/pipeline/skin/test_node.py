@@ -127,3 +127,18 @@ def test_a_head_looked_at_and_not_seen_ages_even_with_no_skin_in_view(scene_vga:
         f = dataclasses.replace(f0, seq=k, stamp_s=f0.stamp_s + k / 30, depth_mm=empty, skeleton_m=None)
         node.process(cfg, f, None)
     assert node.heads.current(f0.stamp_s + 44 / 30, cfg.face.head_max_age_s) == []
+
+
+def test_the_followed_open_hand_stays_followed_when_the_border_cuts_it() -> None:
+    # Random-suite episode 103 (suite seed 0): an open hand, 14-15 cm long, reaching along the left
+    # image border with the skeleton lost from the start. Touching the border it was "cut, and
+    # already 14 cm long" (more than a hand may show when cut), so the other hand took over for 42
+    # frames. No longer than it was seen whole, where it is predicted, it is that hand.
+    from pipeline.sources.episodes import Episode
+    from tests.pipeline.scenes import errors_cm, run
+
+    ep = Episode(0, 103)
+    assert ep.skeleton_mode == "lost_start" and ep.conditions["hand_shape"] == "open"
+    errs, n = errors_cm(run(ep, 60))
+    assert n >= 55
+    assert int((errs[20:] <= 10).sum()) >= 36, np.round(errs[20:], 1)
