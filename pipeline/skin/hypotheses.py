@@ -48,6 +48,7 @@ from pipeline.skin.clusters import Clusters
 
 MAX_TIPS = 4
 BAND_CUT_M = 0.03  # this near the depth band's limits, a candidate is cut by the band
+CUT_LONG = "cut, and already"  # that verdict's detail: the skin node takes it back for the followed hand
 CUT_MAX = 0.6  # a candidate cut by the image border that shows this much of a hand's length is more than one
 CONTINUES_MAX = 0.3  # a tip more than this much attached to what goes on is not the end of anything
 ATTACH_DEPTH_M = 0.035  # a non-skin neighbour this close in depth is the same surface (sleeve, hair)
@@ -485,7 +486,7 @@ def _hypothesis(idx: np.ndarray, pts: np.ndarray, u: np.ndarray, v: np.ndarray, 
         hyp.reason, hyp.detail = "too big", f"{100 * size[0]:.0f} x {100 * size[1]:.0f} cm"
     elif cut and size[0] > CUT_MAX * cfg.max_size_m:
         # Cut by the border or the depth band, what is seen is the least it measures: more than a hand.
-        hyp.reason, hyp.detail = "too big", f"cut, and already {100 * size[0]:.0f} cm long"
+        hyp.reason, hyp.detail = "too big", f"{CUT_LONG} {100 * size[0]:.0f} cm long"
     return hyp
 
 

@@ -21,6 +21,7 @@ from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, head_shape
 from pipeline.skin.hypotheses import (
+    CUT_LONG,
     BandGrid,
     GoesOn,
     Hypothesis,
@@ -448,7 +449,7 @@ class SkinNode:
             # seen whole (an open hand is longer than the cut rule allows a hand to show): that hand,
             # partly out of the image, not more of an arm.
             if (known is not None and pred is not None and hyp.cut and hyp.reason == "too big"
-                    and str(hyp.detail).startswith("cut,") and hyp.size[0] <= known + CUT_SAME_M
+                    and str(hyp.detail).startswith(CUT_LONG) and hyp.size[0] <= known + CUT_SAME_M
                     and float(np.linalg.norm(hyp.position - pred[0])) <= cfg.hand.gate_m):
                 hyp.reason, hyp.detail = None, "cut by the border, no longer than the followed hand seen whole"
             # A candidate a healthy skeleton hand agrees with is that hand, whatever its shape.
