@@ -193,7 +193,7 @@ class SelectorNode:
             if skel is not None and not hidden and distance(skel, self._last_skin[0]) <= sel.switch_distance_m:
                 return self._pose(cfg, skin, skel, "skeleton", "tracking", None, skel)
             why = f"no skin hand in this frame: {skin.reason}" + (
-                "; the skeleton's hand is hidden (the depth image shows a nearer surface there)" if hidden else "")
+                "; the skeleton's hand is hidden (behind a nearer surface or outside the image)" if hidden else "")
             return self._pose(cfg, skin, None, None, "tracking", why, skel)
         self._window.clear()
         return self._pose(cfg, skin, None, None, "waiting", skin.reason or "no skin hand", skel)
