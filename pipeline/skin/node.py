@@ -63,6 +63,11 @@ CALIBRATE_EVERY = 5  # frames between calibration samples (auto mode)
 __all__ = ["SkinNode", "palm_centre"]
 
 
+def _fresh(cfg: Config, frame: Frame, joints: Joints | None) -> bool:
+    """Is ``joints`` a skeleton of this frame's moment (within ``selector.skeleton_max_age_s``)?"""
+    return joints is not None and abs(frame.stamp_s - joints.stamp_s) <= cfg.selector.skeleton_max_age_s
+
+
 def in_boxes(u: np.ndarray, v: np.ndarray, boxes: tuple[tuple[int, int, int, int], ...]) -> np.ndarray:
     inside = np.zeros(u.shape, dtype=bool)
     for u0, v0, u1, v1 in boxes:
@@ -191,7 +196,7 @@ class SkinNode:
         """A healthy skeleton's arms, or None when it tells nothing. Healthy: fresh, and both arms
         tracked and not frozen; with one arm missing or frozen, a hand could be at the end of that
         arm, so the skeleton cannot say where hands are not."""
-        fresh = joints is not None and abs(frame.stamp_s - joints.stamp_s) <= cfg.selector.skeleton_max_age_s
+        fresh = _fresh(cfg, frame, joints)
         frozen = self._frozen_now = self._frozen.update(joints if fresh else None, cfg.selector.frozen_frames)
         if not fresh or frozen:
             return None
@@ -211,7 +216,7 @@ class SkinNode:
     def _skeleton_hand_nearer(cfg: Config, frame: Frame, joints: Joints | None, predicted: np.ndarray) -> bool:
         """Does the skeleton put a hand nearer the robot than the tracked one? Then the whole frame
         is searched: the hand nearest the robot may have changed (the region would miss it)."""
-        if joints is None or abs(frame.stamp_s - joints.stamp_s) > cfg.selector.skeleton_max_age_s:
+        if joints is None or not _fresh(cfg, frame, joints):
             return False
         robot = np.asarray(cfg.robot.camera_position_m)
         tracked = float(np.linalg.norm(predicted - robot))
@@ -567,7 +572,7 @@ class SkinNode:
     @staticmethod
     def _hidden_hands(cfg: Config, frame: Frame, joints: Joints | None) -> tuple[Vec3, ...]:
         """The fresh skeleton's hand joints that this depth image shows hidden (``depth.hidden_at``)."""
-        if joints is None or abs(frame.stamp_s - joints.stamp_s) > cfg.selector.skeleton_max_age_s:
+        if joints is None or not _fresh(cfg, frame, joints):
             return ()
         out = []
         for j in HANDS:
