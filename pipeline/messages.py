@@ -118,8 +118,9 @@ class SkinResult:
     searched_px: int = 0  # pixels the depth band was taken from
     removed_clusters: int = 0  # candidates rejected (face, flat, too big, ...)
     heads_m: tuple[Vec3, ...] = ()  # every head removed from the skin points this frame
-    # This frame's skeleton hand joints that the depth image shows cannot be seen (behind a nearer
-    # surface, outside the image: ``depth.hidden_at``): the selector never publishes one unseen.
+    # In a frame without a skin hand, the skeleton hand joints that the depth image shows cannot be
+    # seen (behind a nearer surface, outside the image: ``depth.hidden_at``): the selector never
+    # publishes one unseen. Empty when a skin hand was found (not looked for then).
     hidden_hands_m: tuple[Vec3, ...] = ()
 
 

@@ -566,8 +566,10 @@ class SkinNode:
             vel = vec3(self.track.velocity())
             cov = tuple(float(x) for x in self.track.covariance().ravel())
         self.waiting_reason = res.reason if res.object_m is None else None
+        # Read only where no skin hand was found: not looked for otherwise.
+        hidden = self._hidden_hands(cfg, frame, joints) if res.object_m is None else ()
         return dataclasses.replace(res, filtered_m=filtered, covariance_m2=cov, velocity_m_s=vel, searched_px=searched,
-                                   hidden_hands_m=self._hidden_hands(cfg, frame, joints))
+                                   hidden_hands_m=hidden)
 
     @staticmethod
     def _hidden_hands(cfg: Config, frame: Frame, joints: Joints | None) -> tuple[Vec3, ...]:
