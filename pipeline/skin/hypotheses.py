@@ -64,6 +64,15 @@ FLAT_MIN_WIDTH_M = 0.12  # narrower than this, a flat surface may be a palm: fla
 BEYOND_COS = 0.3  # a neighbour lies beyond an end when its direction is within ~70 degrees of outward
 EMBEDDED_MIN = 0.6  # a candidate whose outline is more than this a surface at its depth or nearer is embedded
 EMBEDDED_DETAIL = "its outline is a surface at its depth: only a healthy skeleton hand can vouch for it"
+# A hand is skin all over: of the surface at its depth (within COVER_DEPTH_M of its nearest and
+# farthest points) inside its image box, at least COVER_MIN passes the colour test (a sleeve at the
+# wrist or the torso behind a diagonal hand take a share of the box). Skin-coloured clothing passes
+# only in its lit or shaded parts: a patch of it sits on a surface of its own depth that is largely
+# not skin. Such a patch is weaker evidence, as an embedded one is.
+COVER_MIN = 0.75
+COVER_DEPTH_M = 0.02
+PATCHY_DETAIL = ("patchy: much of the surface at its depth in its box is not skin (clothing?): only a healthy "
+                 "skeleton hand can vouch for it")
 PIECE_DETAIL = "it goes on at both ends (no free end): only a healthy skeleton hand can vouch for it"
 
 
@@ -101,11 +110,22 @@ class Hypothesis:
     # track. Asked only when the identity step needs it (``embedded_fn``, measured then).
     embedded_fn: Callable[[], str | None] | None = None  # why it is embedded (None: it is not)
     _embedded: bool | None = None
+    # The skin share of the surface at its depth in its image box (``COVER_MIN``), measured when asked.
+    cover_fn: Callable[[], float] | None = None
+    _patchy: bool | None = None
+
+    @property
+    def patchy(self) -> bool:
+        """Skin in parts only (``COVER_MIN``): clothing that passes the colour test where lit or shaded."""
+        if self._patchy is None:
+            self._patchy = self.cover_fn is not None and self.cover_fn() < COVER_MIN
+        return self._patchy
 
     @property
     def embedded(self) -> bool:
+        """Weaker evidence than a hand in the air: patchy, or its outline a surface at its depth."""
         if self._embedded is None:
-            why = self.embedded_fn() if self.embedded_fn is not None else None
+            why = PATCHY_DETAIL if self.patchy else self.embedded_fn() if self.embedded_fn is not None else None
             self._embedded = why is not None
             if why is not None and self.reason is None and self.detail is None:
                 self.detail = why
@@ -291,6 +311,22 @@ class BandGrid:
         near = np.full((gh, gw), np.inf, dtype=np.float32)
         near[bv, bu] = band_z
         return BandGrid(other, near, stride)
+
+
+def skin_cover(u: np.ndarray, v: np.ndarray, z: np.ndarray, band_u: np.ndarray, band_v: np.ndarray,
+               band_z: np.ndarray, band_skin: np.ndarray) -> float:
+    """The share of the depth band's pixels (``band_*``, in row-major order as sampled) inside the
+    image box of the skin points (u, v, z), at their depth (``COVER_DEPTH_M`` beyond their nearest
+    and farthest), that are skin (``COVER_MIN``)."""
+    if u.size == 0:
+        return 0.0
+    # The band's pixels come in row-major order: the box's rows are one slice of them.
+    a, b = np.searchsorted(band_v, (int(v.min()), int(v.max()) + 1))
+    bu, bz = band_u[a:b], band_z[a:b]
+    at = (bu >= int(u.min())) & (bu <= int(u.max())) & (bz >= float(z.min()) - COVER_DEPTH_M) \
+        & (bz <= float(z.max()) + COVER_DEPTH_M)
+    n = int(np.count_nonzero(at))
+    return float(np.count_nonzero(at & band_skin[a:b])) / n if n else 0.0
 
 
 def _surface(other: np.ndarray) -> np.ndarray:
@@ -552,11 +588,18 @@ def _embedded_fn(g: GoesOn | None, sel: np.ndarray,
 
 def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
                continues: Callable[[np.ndarray], GoesOn | np.ndarray], shape: tuple[int, int], cfg: HandConfig,
-               offset_m: float, band_m: tuple[float, float] = (0.0, np.inf)) -> list[Hypothesis]:
+               offset_m: float, band_m: tuple[float, float] = (0.0, np.inf),
+               coverage: Callable[[np.ndarray], float] | None = None) -> list[Hypothesis]:
     """Every region's candidates. ``continues(idx)`` says, for the points ``idx``, where the region
     goes on beyond what was seen (attached to a non-skin surface, or on the image or search-region
     border: a ``GoesOn``, or plain flags when the direction is unknown); it is asked only for
-    regions longer than a hand or pieces of a limb."""
+    regions longer than a hand or pieces of a limb. ``coverage(idx)``: the share of the surface at
+    the depth of the points ``idx`` inside their image box that is skin (``COVER_MIN``), asked only
+    when the identity step needs to know whether a candidate is embedded (None: not judged)."""
+
+    def cover_of(sel: np.ndarray) -> Callable[[], float] | None:
+        return None if coverage is None else (lambda: coverage(sel))
+
     out: list[Hypothesis] = []
     assert cl.voxel_of_point is not None and cl.voxel_label is not None
     for k in range(cl.count):
@@ -572,6 +615,7 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
                     return e if e is not None else _ends(pts[idx])  # asked only when needed
                 whole.embedded_fn = _embedded_fn(g, np.arange(idx.size), ends=whole_ends) if g is not None else \
                     _embedded_fn(None, idx, continues, ends=whole_ends)
+                whole.cover_fn = cover_of(idx)
             if piece and g is not None and ends is not None and _goes_on_at_both_ends(ends, g):
                 # A piece of a limb (a bare forearm between its cuff and a hand hidden behind the back):
                 # a hand has a free end.
@@ -610,6 +654,7 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
                 if surface is not None:
                     hyp.position = palm_centre(surface, offset_m)
             hyp.embedded_fn = _embedded_fn(g, np.flatnonzero(in_tip))
+            hyp.cover_fn = cover_of(sel)
             if hyp.reason is None and tip.width_behind_m > cfg.limb_width_m:
                 # The edge of a surface, not the end of a limb.
                 hyp.reason, hyp.detail = "too big", f"{100 * tip.width_behind_m:.0f} cm wide behind its tip"

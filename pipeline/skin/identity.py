@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.config import HandConfig
-from pipeline.skin.hypotheses import Hypothesis
+from pipeline.skin.hypotheses import PATCHY_DETAIL, Hypothesis
 
 TENTATIVE_GATE_M = 0.15
 FOREARM_M = 0.35  # elbow to hand: two candidates of one skin region this close are one limb
@@ -151,6 +151,7 @@ class HandIdentity:
         self.tentative: dict[int, Tentative] = {}
         self.switched = False  # the last choice started a new followed hand (the Kalman track restarts)
         self.misses = 0  # searches in a row that did not see the followed hand
+        self.patchy_run = 0  # searches in a row the followed hand was patchy with no skeleton hand on it
         self.denials: list[Denial] = []  # the skeleton's verdicts that still hold
         self.limbs: list[Limb] = []  # limbs with no hand end in sight, and where
         self._next = 1
@@ -161,6 +162,7 @@ class HandIdentity:
         self.denials = []
         self.limbs = []
         self.misses = 0
+        self.patchy_run = 0
 
     def _new_id(self) -> int:
         self._next += 1
@@ -255,6 +257,16 @@ class HandIdentity:
             inside = [(dd, h) for dd, h in dist_h if dd <= cfg.gate_m or (dd <= gate and not h.embedded)]
             if inside:
                 followed = min(inside, key=lambda x: x[0])[1]
+                # Patchy (skin in parts only: clothing) in as many searches in a row as a new hand
+                # needs to be confirmed, and no healthy skeleton hand on it: what was followed is a
+                # patch of a skin-coloured shirt, not the hand; it is let go (seen as a miss).
+                self.patchy_run = self.patchy_run + 1 if followed.patchy and not _agrees(followed, skeleton_hands) \
+                    else 0
+                if self.patchy_run >= cfg.confirm_frames:
+                    followed.reason, followed.detail = "patchy", PATCHY_DETAIL
+                    valid = [h for h in valid if h is not followed]
+                    followed = None
+            if followed is not None:
                 if followed.detail == LIMB_DETAIL:
                     followed.detail = None  # kept through the limb's box: it is the followed hand
                 followed.track, followed.confirmed = self.followed_id, True
@@ -376,6 +388,7 @@ class HandIdentity:
             old.track, old.confirmed = self.followed_id, True
         self.switched = True
         self.misses = 0
+        self.patchy_run = 0
         tid = h.track if h.track is not None else self._new_id()
         self.tentative.pop(tid, None)
         self.followed_id = tid

@@ -31,6 +31,7 @@ from pipeline.skin.hypotheses import (
     palm_centre,
     shape_score,
     skeleton_splits,
+    skin_cover,
 )
 from pipeline.skin.identity import HandIdentity
 from pipeline.skin.track import HandTrack, search_region
@@ -393,8 +394,11 @@ class SkinNode:
             same, hidden, off, outline = attached_points(pu, pv, sz[idx], grid[0])
             return GoesOn(edge | hidden, same, off, outline, hidden)
 
+        def coverage(idx: np.ndarray) -> float:
+            return skin_cover(su[idx], sv[idx], sz[idx], u, v, z, is_skin)
+
         hyps = hypotheses(pts, su, sv, cl, continues, frame.shape, cfg.hand, sc.palm_offset_m,
-                          (sc.depth.near_m, sc.depth.far_m))
+                          (sc.depth.near_m, sc.depth.far_m), coverage)
         if arms is not None:
             hyps += skeleton_splits(hyps, pts, su, sv, cl, arms.hands, frame.shape, cfg.hand, sc.palm_offset_m,
                                     (sc.depth.near_m, sc.depth.far_m), np.asarray(cfg.robot.camera_position_m),

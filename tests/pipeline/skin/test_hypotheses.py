@@ -20,6 +20,7 @@ from pipeline.skin.hypotheses import (
     principal,
     shape_score,
     skeleton_splits,
+    skin_cover,
 )
 from tests.pipeline.scenes import DARK_SKIN, LIGHT_SKIN, border_box, episode, errors_cm, run
 
@@ -323,6 +324,29 @@ def test_a_patch_whose_outline_is_a_surface_at_its_depth_is_embedded() -> None:
     assert not g.embedded(np.arange(n))
     attached[:16] = True  # a shade fold of a shirt: the shirt all round it
     assert g.embedded(np.arange(n))
+
+
+def test_a_patch_of_clothing_that_passes_the_colour_test_in_parts_is_patchy() -> None:
+    """A fist-sized blob on a shirt at 1.2 m whose lit folds alone pass the colour test: the surface
+    at its depth in its box is half skin at most (below ``COVER_MIN``). A fist in the air, the wall far
+    behind its box's corners, is skin all over; so is one whose wrist goes into a sleeve across a
+    corner of its box (a sleeve takes its share, the hand the rest)."""
+    from pipeline.skin.hypotheses import COVER_MIN
+
+    vv, uu = np.mgrid[180:280:2, 280:380:2]
+    u, v = uu.ravel(), vv.ravel()
+    blob = (u - 330) ** 2 + (v - 230) ** 2 <= 28**2
+    # The shirt: one surface at 1.2 m; its lit folds (every other 8-pixel band) pass the colour test.
+    z = np.full(u.size, 1.2, np.float32)
+    skin = blob & ((v // 8) % 2 == 0)
+    assert skin_cover(u[skin], v[skin], z[skin], u, v, z, skin) < COVER_MIN
+    # The fist in the air: the band holds the wall at 3 m around it, all skin on the fist.
+    z2 = np.where(blob, np.float32(1.2), np.float32(3.0))
+    assert skin_cover(u[blob], v[blob], z2[blob], u, v, z2, blob) > 0.95
+    # ... its wrist into a sleeve at its depth across the lower right corner of its box.
+    sleeve = ~blob & (u + v > 330 + 230 + 30)
+    z3 = np.where(blob | sleeve, np.float32(1.2), np.float32(3.0))
+    assert COVER_MIN < skin_cover(u[blob], v[blob], z3[blob], u, v, z3, blob) < 0.95
 
 
 def test_pixels_failing_the_colour_test_on_a_fist_are_no_surface_it_goes_on_into() -> None:

@@ -151,6 +151,30 @@ def test_an_embedded_candidate_never_starts_a_track_on_its_own_but_keeps_one() -
         assert got is not None and got.position[2] == 1.5
 
 
+def test_a_followed_hand_patchy_for_confirm_frames_with_no_skeleton_on_it_is_let_go() -> None:
+    """What was followed turns out to be skin only in parts (a shirt's shoulder, lit): patchy in as
+    many searches in a row as a new hand needs to be confirmed, it is let go; a healthy skeleton
+    hand on it keeps it (a hand resting on a skin-coloured shirt); skin all over again, it is
+    followed again."""
+    def patchy(p: tuple[float, float, float], is_patchy: bool = True) -> Hypothesis:
+        h = hyp(p, region=1)
+        h._patchy = is_patchy
+        return h
+
+    p = (0.0, 0.0, 1.5)
+    pred = (np.asarray(p), COV)
+    for bones, kept in (([], False), ([np.array([0.02, 0.0, 1.5])], True)):
+        ident = HandIdentity()
+        ident.choose(0.0, [hyp(p, region=1)], None, ROBOT, [], everywhere, CFG, 0.5)
+        assert ident.choose(0.033, [hyp(p, region=1)], None, ROBOT, [], everywhere, CFG, 0.5) is not None
+        got = [ident.choose(0.067 + 0.033 * k, [patchy(p)], pred, ROBOT, bones, everywhere, CFG, 0.5)
+               for k in range(CFG.confirm_frames + 2)]
+        assert all(g is not None for g in got[:CFG.confirm_frames - 1])  # a frame or two: still the hand
+        assert all((g is not None) == kept for g in got[CFG.confirm_frames:])
+        if not kept:
+            assert ident.choose(1.0, [patchy(p, False)], pred, ROBOT, [], everywhere, CFG, 0.5) is not None
+
+
 def test_an_embedded_candidate_continues_the_track_only_near_its_prediction() -> None:
     # The hand went behind the back: its prediction's uncertainty has grown (3 sigma = 30 cm). A free
     # hand 20 cm from the prediction is still that hand; the stub of an arm embedded between its
