@@ -495,6 +495,29 @@ def palm_centre(surface_m: np.ndarray, offset_m: float) -> np.ndarray:
     return surface_m if n == 0 else surface_m * (1.0 + offset_m / n)
 
 
+# Seen from any side, a hand is at least as thick as itself: edge-on, a flat hand is 2 cm or more across
+# on the image. Less (at its depth, the sampling grid not counted) is a sliver of a surface seen at a
+# grazing angle (the top of a box with the camera at its height), however long it is in depth.
+SLIVER_M = 0.01
+
+
+def image_across_m(p: np.ndarray) -> float:
+    """How wide points ``p`` (camera frame) are across on the image, in metres at their median depth:
+    the robust (5-95 %) extent of their image positions along the narrower image axis."""
+    if p.shape[0] < 3:
+        return 0.0
+    q = p.astype(np.float64)
+    z = np.maximum(q[:, 2:3], 1e-6)
+    lat = q[:, :2] / z * float(np.median(q[:, 2]))  # the image plane, scaled to metres at their depth
+    lat -= lat.mean(axis=0)
+    _, vecs = np.linalg.eigh(lat.T @ lat)
+    s = lat @ vecs[:, 0]  # the narrower axis
+    n = s.size
+    k5, k95 = int(0.05 * (n - 1)), int(0.95 * (n - 1))
+    part = np.partition(s, (k5, k95))
+    return float(part[k95] - part[k5])
+
+
 def _hypothesis(idx: np.ndarray, pts: np.ndarray, u: np.ndarray, v: np.ndarray, shape: tuple[int, int],
                 region: int, extremity: bool, cfg: HandConfig, offset_m: float,
                 band_m: tuple[float, float] = (0.0, np.inf)) -> Hypothesis:
@@ -518,6 +541,8 @@ def _hypothesis(idx: np.ndarray, pts: np.ndarray, u: np.ndarray, v: np.ndarray, 
         hyp.reason, hyp.detail = "flat", f"{PLANES_SHARE:.0%} of it on one or two planes: the faces of a box"
     elif size[0] < cfg.min_size_m or size[1] < cfg.min_width_m:
         hyp.reason, hyp.detail = "too small", f"{100 * size[0]:.0f} x {100 * size[1]:.0f} cm"
+    elif (across := image_across_m(p)) < SLIVER_M:
+        hyp.reason, hyp.detail = "too small", f"a sliver: {100 * across:.1f} cm across on the image"
     elif size[1] > cfg.max_width_m or size[0] > cfg.max_size_m:
         hyp.reason, hyp.detail = "too big", f"{100 * size[0]:.0f} x {100 * size[1]:.0f} cm"
     elif cut and size[0] > CUT_MAX * cfg.max_size_m:

@@ -9,10 +9,12 @@ from pipeline.config import Config, HandConfig
 from pipeline.skin.clusters import euclidean_clusters
 from pipeline.skin.hypotheses import (
     OPEN_FLAT_M,
+    SLIVER_M,
     BandGrid,
     GoesOn,
     attached_points,
     hypotheses,
+    image_across_m,
     is_box,
     is_flat,
     leads_into,
@@ -324,6 +326,25 @@ def test_a_patch_whose_outline_is_a_surface_at_its_depth_is_embedded() -> None:
     assert not g.embedded(np.arange(n))
     attached[:16] = True  # a shade fold of a shirt: the shirt all round it
     assert g.embedded(np.arange(n))
+
+
+def test_the_top_of_a_box_seen_at_a_grazing_angle_is_a_sliver_and_a_hand_edge_on_is_not() -> None:
+    """The camera at the height of a box's top, 1.7 m away: its top face shows as two rows of pixels
+    whose far row lies 4 cm behind the near one (a surface 25 x 4 cm in 3D: every size limit passed). On the image it is
+    0.7 cm across: a sliver. An open hand seen edge-on, 2.5 cm thick, is not."""
+    K = 525.0
+    u = np.repeat(np.arange(358, 406, 2), 2)
+    v = np.tile([354, 356], 24)
+    z = np.where(v == 354, 1.74, 1.70)
+    top = np.stack([(u - 320) * z / K, (v - 240) * z / K, z], axis=1)
+    assert image_across_m(top) < SLIVER_M
+    hyp = hypotheses(top.astype(np.float32), u, v, euclidean_clusters(top.astype(np.float32), 0.01, 0.05, 10, 5000),
+                     lambda idx: np.zeros(idx.size, bool), (480, 640), CFG, 0.0)
+    assert [h.reason for h in hyp] == ["too small"] and "sliver" in (hyp[0].detail or "")
+    rng = np.random.default_rng(2)  # the hand edge-on: 18 cm long, 2.5 cm thick across the image, 9 cm deep
+    edge = np.stack([rng.uniform(-0.09, 0.09, 400), rng.uniform(-0.0125, 0.0125, 400),
+                     1.7 + rng.uniform(-0.045, 0.045, 400)], axis=1)
+    assert image_across_m(edge) > 2 * SLIVER_M
 
 
 def test_a_patch_of_clothing_that_passes_the_colour_test_in_parts_is_patchy() -> None:
