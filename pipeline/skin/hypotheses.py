@@ -497,22 +497,25 @@ def palm_centre(surface_m: np.ndarray, offset_m: float) -> np.ndarray:
 
 # Seen from any side, a hand is at least as thick as itself: edge-on, a flat hand is 2 cm or more across
 # on the image. Less (at its depth, the sampling grid not counted) is a sliver of a surface seen at a
-# grazing angle (the top of a box with the camera at its height), however long it is in depth.
+# grazing angle (the top of a box with the camera at its height), however long it is in depth; such a
+# sliver is a patch of a plane, flat in 3D (thinner than OPEN_FLAT_M), and only flat ones are measured.
 SLIVER_M = 0.01
 
 
 def image_across_m(p: np.ndarray) -> float:
-    """How wide points ``p`` (camera frame) are across on the image, in metres at their median depth:
-    the robust (5-95 %) extent of their image positions along the narrower image axis."""
-    if p.shape[0] < 3:
+    """How wide points ``p`` (camera frame) are across on the image, in metres at their mean depth:
+    the robust (5-95 %) extent of their image positions along the narrower image axis (the 2 x 2
+    covariance's minor axis, in closed form: this runs on every candidate)."""
+    n = p.shape[0]
+    if n < 3:
         return 0.0
-    q = p.astype(np.float64)
-    z = np.maximum(q[:, 2:3], 1e-6)
-    lat = q[:, :2] / z * float(np.median(q[:, 2]))  # the image plane, scaled to metres at their depth
-    lat -= lat.mean(axis=0)
-    _, vecs = np.linalg.eigh(lat.T @ lat)
-    s = lat @ vecs[:, 0]  # the narrower axis
-    n = s.size
+    z = p[:, 2]
+    scale = np.float32(z.mean()) / np.maximum(z, np.float32(1e-6))
+    x, y = p[:, 0] * scale, p[:, 1] * scale  # the image plane, scaled to metres at their depth
+    x, y = x - x.mean(), y - y.mean()
+    sxx, syy, sxy = float(x @ x), float(y @ y), float(x @ y)
+    theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)  # the wider axis
+    s = y * np.float32(np.cos(theta)) - x * np.float32(np.sin(theta))  # across it
     k5, k95 = int(0.05 * (n - 1)), int(0.95 * (n - 1))
     part = np.partition(s, (k5, k95))
     return float(part[k95] - part[k5])
@@ -541,7 +544,8 @@ def _hypothesis(idx: np.ndarray, pts: np.ndarray, u: np.ndarray, v: np.ndarray, 
         hyp.reason, hyp.detail = "flat", f"{PLANES_SHARE:.0%} of it on one or two planes: the faces of a box"
     elif size[0] < cfg.min_size_m or size[1] < cfg.min_width_m:
         hyp.reason, hyp.detail = "too small", f"{100 * size[0]:.0f} x {100 * size[1]:.0f} cm"
-    elif (across := image_across_m(p)) < SLIVER_M:
+    elif hyp.thickness_m < OPEN_FLAT_M and (across := image_across_m(p)) < SLIVER_M:
+        # (Asked of flat candidates only: a surface seen at a grazing angle is a patch of a plane.)
         hyp.reason, hyp.detail = "too small", f"a sliver: {100 * across:.1f} cm across on the image"
     elif size[1] > cfg.max_width_m or size[0] > cfg.max_size_m:
         hyp.reason, hyp.detail = "too big", f"{100 * size[0]:.0f} x {100 * size[1]:.0f} cm"
