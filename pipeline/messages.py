@@ -79,8 +79,8 @@ class Candidate:
 
     ``status``: ``followed`` (published as ``/object``), ``hand`` (a confirmed hand that is not the
     followed one, e.g. the other hand) or ``rejected``, with ``reason``: ``face``, ``flat``, ``too
-    big``, ``too small``, ``not on an arm``, ``on the forearm``, ``leads into a hand``, ``cut by the image border``
-    or ``new and unconfirmed``.
+    big``, ``too small``, ``not on an arm``, ``on the forearm``, ``leads into a hand``, ``cut by the image border``,
+    ``patchy`` (the followed hand let go: skin only in parts, clothing) or ``new and unconfirmed``.
     ``score`` (0-1) is how hand-like its evidence is; ``size_m`` its extents along its principal axes;
     ``extremity`` whether it is the tip of a larger skin region (a bare forearm, a skin-coloured sleeve).
     """
