@@ -23,7 +23,11 @@ A skin region (a Euclidean cluster of skin points) is not yet a hand:
 - a candidate whose outline is mostly a non-skin surface at its depth or a nearer one
   (``GoesOn.embedded``: a shirt's shade fold, a face between hair and neck, a palm laid flat on the
   chest) is marked: the identity step lets it go on being the followed hand (within the bare gate)
-  but never start or take over a track unless a healthy skeleton hand vouches for it;
+  but never start or take over a track unless a healthy skeleton hand vouches for it; so is a
+  patchy one (``skin_cover``: less than ``COVER_MIN`` of its image box, at its depth, passes the
+  colour test: skin-coloured clothing passes only where lit or shaded, a hand nearly all over);
+- a flat candidate less than ``SLIVER_M`` across on the image is a sliver of a surface seen at a
+  grazing angle (a box's top), too small for a hand however long it is in depth;
 - where a healthy skeleton puts a hand that no candidate stands for, the region reaching it is split
   there (``skeleton_splits``): the hand merged with a skin-coloured sleeve or thigh.
 
@@ -317,7 +321,8 @@ def skin_cover(u: np.ndarray, v: np.ndarray, z: np.ndarray, band_u: np.ndarray, 
                band_z: np.ndarray, band_skin: np.ndarray) -> float:
     """The share of the depth band's pixels (``band_*``, in row-major order as sampled) inside the
     image box of the skin points (u, v, z), at their depth (``COVER_DEPTH_M`` beyond their nearest
-    and farthest), that are skin (``COVER_MIN``)."""
+    and farthest), that are skin (``COVER_MIN``). With ``skin.depth_first: false`` the band holds the
+    skin pixels only: nothing is patchy then."""
     if u.size == 0:
         return 0.0
     # The band's pixels come in row-major order: the box's rows are one slice of them.
@@ -505,7 +510,7 @@ SLIVER_M = 0.01
 def image_across_m(p: np.ndarray) -> float:
     """How wide points ``p`` (camera frame) are across on the image, in metres at their mean depth:
     the robust (5-95 %) extent of their image positions along the narrower image axis (the 2 x 2
-    covariance's minor axis, in closed form: this runs on every candidate)."""
+    covariance's minor axis, in closed form)."""
     n = p.shape[0]
     if n < 3:
         return 0.0

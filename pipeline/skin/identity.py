@@ -25,7 +25,9 @@ said is not on the followed person's arms stays another person's hand). It neith
 starts nor takes over a track; a candidate
 embedded in a surface at its depth or a nearer one (``Hypothesis.embedded``) can go on being the
 followed hand (within the bare gate) but never start or take over without a healthy skeleton hand
-agreeing; the original's "nearest the robot" choice is kept among the hands that did.
+agreeing, and a followed hand that stays patchy (``Hypothesis.patchy``: skin in parts only) for
+``hand.confirm_frames`` searches with no skeleton hand on it is let go; the original's "nearest the
+robot" choice is kept among the hands that did.
 """
 
 from __future__ import annotations
