@@ -1,0 +1,124 @@
+"""Measure hand-candidate evidence against the render's truth on random-suite episodes.
+
+    python scripts/candidate_features.py --seed 1 --episodes 60 [--out features.json]
+
+Runs the default pipeline on each episode (as ``handtrack eval --random`` does), and for every
+candidate the identity step sees (valid ones, and those rejected as too small) records, with its
+label from the render's truth (``hand``: within 8 cm of either true palm centre; else the class of
+the labelled surface nearest it, as the suite scores a wrong position):
+
+- ``cover``: the share of the depth band's pixels inside its image box, at its depth, that pass the
+  colour test (``hypotheses.skin_cover``; the patchy rule, ``COVER_MIN``);
+- ``across_m``: how wide it is across on the image, in metres at its depth
+  (``hypotheses.image_across_m``; the sliver rule, ``SLIVER_M``);
+- whether it was followed, whether a healthy skeleton was there, its size.
+
+Prints, per label, the percentiles of each measure and the share below each rule's limit: the
+evidence behind those two constants (README, "Hand hypotheses"). Uses both cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import sys
+from multiprocessing import Pool
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+
+def episode_rows(args: tuple[int, int, int]) -> list[dict[str, Any]]:
+    seed, index, frames = args
+    import cv2
+
+    from pipeline.config import apply_patch, load_config
+    from pipeline.offline import run_offline
+    from pipeline.recording import Recording
+    from pipeline.skin import node as skin_node
+    from pipeline.skin.hypotheses import image_across_m, skin_cover
+    from pipeline.sources.episodes import CLASSES, Episode
+    from pipeline.suite import landed_on
+
+    cv2.setNumThreads(1)
+    cfg = load_config(ROOT / "config.yaml")
+    ep = Episode(seed, index, "vga", cfg.source.fps)
+    rendered = [ep.render(i) for i in range(frames)]
+    rec = Recording.from_frames([f for f, _ in rendered])
+    cfg = apply_patch(cfg, {"robot": {"position_m": list(ep.robot_c)}})
+    rows: list[dict[str, Any]] = []
+    decide = skin_node.SkinNode._decide
+
+    def spy(self: Any, cfg_: Any, frame: Any, s: Any, arms: Any, pred: Any) -> Any:
+        out = decide(self, cfg_, frame, s, arms, pred)
+        if s.skin is None or s.cand is None:
+            return out
+        truth = rendered[frame.seq][1]
+        u, v, z = s.cand
+        su, sv, sz = s.skin
+        w = frame.shape[1]
+        is_skin = np.isin(v * w + u, sv * w + su)
+        hands = truth.hands[np.isfinite(truth.hands).all(axis=1)]
+        for h in s.hyps:
+            if h.reason is not None and h.reason != "too small":
+                continue
+            d = float(np.linalg.norm(hands - h.position, axis=1).min()) if len(hands) else np.inf
+            if d < 0.08:
+                label = "hand"
+            else:
+                c = landed_on(h.position, truth.points, truth.classes, True)
+                label = CLASSES[c] if c >= 0 else "none"
+            pts = np.stack([su[h.idx], sv[h.idx]], axis=1)
+            p3 = np.stack([(pts[:, 0] - frame.K[0, 2]) * sz[h.idx] / frame.K[0, 0],
+                           (pts[:, 1] - frame.K[1, 2]) * sz[h.idx] / frame.K[1, 1], sz[h.idx]], axis=1)
+            rows.append({"episode": index, "frame": frame.seq, "label": label, "reason": h.reason,
+                         "followed": h is out.followed, "skeleton": arms is not None,
+                         "cover": skin_cover(su[h.idx], sv[h.idx], sz[h.idx], u, v, z, is_skin),
+                         "across_m": image_across_m(p3), "size_m": [float(x) for x in h.size]})
+        return out
+
+    skin_node.SkinNode._decide = spy  # type: ignore[method-assign,assignment]
+    asyncio.run(run_offline(rec, cfg, ("/hand_followed",)))
+    return rows
+
+
+def summary(rows: list[dict[str, Any]]) -> str:
+    from pipeline.skin.hypotheses import COVER_MIN, SLIVER_M
+
+    lines = []
+    for name, limit in (("cover", COVER_MIN), ("across_m", SLIVER_M)):
+        lines.append(f"{name} (limit {limit}): percentiles 5/25/50, share below the limit (all / no skeleton)")
+        for label in sorted({r["label"] for r in rows}):
+            sel = [r for r in rows if r["label"] == label and (name != "cover" or r["reason"] is None)]
+            if not sel:
+                continue
+            a = np.array([r[name] for r in sel])
+            lone = np.array([r[name] for r in sel if not r["skeleton"]])
+            pct = np.percentile(a, [5, 25, 50]).round(3).tolist()
+            below = f"{(a < limit).mean():.3f} / {(lone < limit).mean() if lone.size else float('nan'):.3f}"
+            lines.append(f"  {label:13s} n={a.size:6d}  {pct}  below {below}")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--episodes", type=int, default=60)
+    ap.add_argument("--frames", type=int, default=90)
+    ap.add_argument("--out", type=Path)
+    a = ap.parse_args()
+    with Pool(2) as pool:
+        parts = pool.map(episode_rows, [(a.seed, i, a.frames) for i in range(a.episodes)], chunksize=1)
+    rows = [r for p in parts for r in p]
+    if a.out:
+        a.out.write_text(json.dumps(rows))
+    print(summary(rows))
+
+
+if __name__ == "__main__":
+    main()
