@@ -41,6 +41,7 @@ def episode_rows(args: tuple[int, int, int]) -> list[dict[str, Any]]:
     from pipeline.offline import run_offline
     from pipeline.recording import Recording
     from pipeline.skin import node as skin_node
+    from pipeline.skin.depth import back_project
     from pipeline.skin.hypotheses import image_across_m, skin_cover
     from pipeline.sources.episodes import CLASSES, Episode
     from pipeline.suite import landed_on
@@ -73,9 +74,7 @@ def episode_rows(args: tuple[int, int, int]) -> list[dict[str, Any]]:
             else:
                 c = landed_on(h.position, truth.points, truth.classes, True)
                 label = CLASSES[c] if c >= 0 else "none"
-            pts = np.stack([su[h.idx], sv[h.idx]], axis=1)
-            p3 = np.stack([(pts[:, 0] - frame.K[0, 2]) * sz[h.idx] / frame.K[0, 0],
-                           (pts[:, 1] - frame.K[1, 2]) * sz[h.idx] / frame.K[1, 1], sz[h.idx]], axis=1)
+            p3 = back_project(su[h.idx], sv[h.idx], sz[h.idx], frame.K)
             rows.append({"episode": index, "frame": frame.seq, "label": label, "reason": h.reason,
                          "followed": h is out.followed, "skeleton": arms is not None,
                          "cover": skin_cover(su[h.idx], sv[h.idx], sz[h.idx], u, v, z, is_skin),

@@ -125,6 +125,10 @@ class Hypothesis:
             self._patchy = self.cover_fn is not None and self.cover_fn() < COVER_MIN
         return self._patchy
 
+    @patchy.setter
+    def patchy(self, value: bool) -> None:
+        self._patchy = value
+
     @property
     def embedded(self) -> bool:
         """Weaker evidence than a hand in the air: patchy, or its outline a surface at its depth."""
@@ -148,11 +152,15 @@ def principal(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return np.zeros(3), np.eye(3), np.zeros(3)
     w, vecs = np.linalg.eigh(q.T @ q / q.shape[0])
     w, vecs = w[::-1], vecs[:, ::-1]
-    proj = q @ vecs
-    n = proj.shape[0]
+    return robust_extent(q @ vecs), vecs, np.sqrt(np.maximum(w, 0.0))
+
+
+def robust_extent(a: np.ndarray) -> np.ndarray:
+    """The 5-95 % range of ``a`` along its first axis (order statistics: cheaper than np.percentile)."""
+    n = a.shape[0]
     k5, k95 = int(0.05 * (n - 1)), int(0.95 * (n - 1))
-    part = np.partition(proj, (k5, k95), axis=0)  # order statistics: cheaper than np.percentile
-    return part[k95] - part[k5], vecs, np.sqrt(np.maximum(w, 0.0))
+    part = np.partition(a, (k5, k95), axis=0)
+    return part[k95] - part[k5]
 
 
 def thickness(sd: np.ndarray, z_m: float) -> float:
@@ -520,10 +528,7 @@ def image_across_m(p: np.ndarray) -> float:
     x, y = x - x.mean(), y - y.mean()
     sxx, syy, sxy = float(x @ x), float(y @ y), float(x @ y)
     theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)  # the wider axis
-    s = y * np.float32(np.cos(theta)) - x * np.float32(np.sin(theta))  # across it
-    k5, k95 = int(0.05 * (n - 1)), int(0.95 * (n - 1))
-    part = np.partition(s, (k5, k95))
-    return float(part[k95] - part[k5])
+    return float(robust_extent(y * np.float32(np.cos(theta)) - x * np.float32(np.sin(theta))))  # across it
 
 
 def _hypothesis(idx: np.ndarray, pts: np.ndarray, u: np.ndarray, v: np.ndarray, shape: tuple[int, int],

@@ -158,7 +158,7 @@ def test_a_followed_hand_patchy_for_confirm_frames_with_no_skeleton_on_it_is_let
     followed again."""
     def patchy(p: tuple[float, float, float], is_patchy: bool = True) -> Hypothesis:
         h = hyp(p, region=1)
-        h._patchy = is_patchy
+        h.patchy = is_patchy
         return h
 
     p = (0.0, 0.0, 1.5)
