@@ -81,8 +81,13 @@ def episode_rows(args: tuple[int, int, int]) -> list[dict[str, Any]]:
                          "across_m": image_across_m(p3), "size_m": [float(x) for x in h.size]})
         return out
 
+    # Put back after the episode: a worker runs many, and a spy wrapping the last one's spy would
+    # keep every episode's frames alive (memory grows with the episodes).
     skin_node.SkinNode._decide = spy  # type: ignore[method-assign,assignment]
-    asyncio.run(run_offline(rec, cfg, ("/hand_followed",)))
+    try:
+        asyncio.run(run_offline(rec, cfg, ("/hand_followed",)))
+    finally:
+        skin_node.SkinNode._decide = decide  # type: ignore[method-assign]
     return rows
 
 
