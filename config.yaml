@@ -152,7 +152,7 @@ selector:
   switch_distance_m: 0.10   # prox: skin when farther than this from the skeleton hand
   skeleton_max_age_s: 0.2   # an older skeleton counts as absent
   frozen_frames: 3          # a skeleton hand repeated exactly this many frames is frozen (0: off)
-  skeleton_jitter_m: 0.015  # a skeleton hand jittering more than this (measured over 15 frames) does not replace the skin hand (0: off)
+  skeleton_jitter_m: 0.015  # a skeleton hand jittering more than this (measured over the last 15 frames, from the 5th on) does not replace the skin hand (0: off)
   fusion:
     window: 6               # last n estimates of both branches
     outlier_m: 0.08         # dropped when this far from the window's median

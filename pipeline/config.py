@@ -394,8 +394,9 @@ class SelectorConfig(_Model):
     frozen_frames: int = Field(3, ge=0, le=1000, description="a skeleton hand repeated exactly this many frames "
                                "is frozen and counts as absent (0: never)")
     skeleton_jitter_m: float = Field(0.015, ge=0.0, le=1.0, description="a skeleton hand whose measured jitter "
-                                     "(robust standard deviation of its frame-to-frame noise over 15 frames) exceeds "
-                                     "this is not used in place of the skin hand it agrees with (0: never)")
+                                     "(robust standard deviation of its frame-to-frame noise over the last 15 frames, "
+                                     "measured from the fifth on) exceeds this is not used in place of the skin "
+                                     "hand it agrees with (0: never)")
     fusion: FusionConfig = FusionConfig()
 
 

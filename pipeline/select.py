@@ -88,15 +88,27 @@ class FrozenJoints:
         return frozenset(frozen)
 
 
-JITTER_WINDOW = 15  # frames (half a second at 30 Hz) over which a hand joint's jitter is measured (odd)
+JITTER_WINDOW = 15  # frames (half a second at 30 Hz) over which a hand joint's jitter is measured
 CHI2_3_MEDIAN = 2.366  # median of a chi-square with 3 degrees of freedom
+# ... from this many second differences on (the fifth frame): a tracker's noise is several times the
+# limit or a fraction of it, which the median of three already tells apart; waiting for the full
+# window trusted a noisy tracker over the skin hand for its first half second.
+JITTER_MIN = 3
+
+
+def _median(q: deque[float]) -> float:
+    """The median of a few values (np.median's, without its machinery)."""
+    s = sorted(q)
+    n = len(s)
+    return s[n // 2] if n % 2 else 0.5 * (s[n // 2 - 1] + s[n // 2])
 
 
 class JointJitter:
     """How much each hand joint jitters, measured: the robust standard deviation of its noise from
-    second differences over the last ``JITTER_WINDOW`` frames. White noise of standard deviation s
-    per axis gives second differences of variance 6 s^2 per axis; a hand's own acceleration adds
-    millimetres over 1/30 s (5 m/s^2: 5.6 mm), so what is measured is the tracker's noise."""
+    second differences over the last ``JITTER_WINDOW`` frames (from ``JITTER_MIN`` on). White noise
+    of standard deviation s per axis gives second differences of variance 6 s^2 per axis; a hand's
+    own acceleration adds millimetres over 1/30 s (5 m/s^2: 5.6 mm), so what is measured is the
+    tracker's noise."""
 
     def __init__(self) -> None:
         self._hist: dict[int, deque[np.ndarray]] = {}
@@ -123,9 +135,7 @@ class JointJitter:
                 if len(h) == 3:
                     d2 = h[2] - 2.0 * h[1] + h[0]
                     self._d2.setdefault(j, deque(maxlen=JITTER_WINDOW)).append(float(d2 @ d2))
-        # The median of an odd-sized window is its middle value (np.median's, without its machinery).
-        return {j: math.sqrt(sorted(q)[JITTER_WINDOW // 2] / (6.0 * CHI2_3_MEDIAN))
-                for j, q in self._d2.items() if len(q) == JITTER_WINDOW}
+        return {j: math.sqrt(_median(q) / (6.0 * CHI2_3_MEDIAN)) for j, q in self._d2.items() if len(q) >= JITTER_MIN}
 
 
 class SelectorNode:

@@ -175,15 +175,35 @@ def test_joint_jitter_measures_the_trackers_noise_not_the_hands_motion() -> None
     assert LEFT in jit.update(joints(99, 99.0)) and jit.update(None) == {}
 
 
+def test_joint_jitter_is_measured_from_a_few_frames_on() -> None:
+    """The tracker's noise shows within a few frames: a noisy skeleton is not trusted for the half
+    second a full window takes (suite seed 0: most of the noisy tracker's harm was in those frames)."""
+    from pipeline.select import JITTER_MIN, JointJitter
+
+    rng = np.random.default_rng(3)
+    for sigma in (0.006, 0.03):
+        jit = JointJitter()
+        for i in range(JITTER_MIN + 2):
+            out = jit.update(joints(i, i / 30, left=tuple(np.array([0.3, 0.1, 1.2]) + rng.normal(0, sigma, 3)),
+                                    right=None))
+            assert (LEFT in out) == (i == JITTER_MIN + 1)  # three second differences need five frames
+        assert (out[LEFT] > 0.015) == (sigma > 0.015)
+
+
 def test_a_skeleton_hand_that_jitters_does_not_replace_the_skin_hand_it_agrees_with() -> None:
     rng = np.random.default_rng(2)
     cfg = Config()
+    from pipeline.select import JITTER_MIN
+
     for sigma, expected in ((0.03, "skin"), (0.004, "skeleton")):
         node = SelectorNode()
         for i in range(25):
             noisy = tuple(np.array([0.3, 0.1, 1.2]) + rng.normal(0, sigma, 3).clip(-0.05, 0.05))
             p = node.process(cfg, skin(i, i / 30), joints(i, i / 30, left=noisy))
-        assert p.source == expected
+            if i <= JITTER_MIN:  # not measured yet: the original 10 cm rule
+                assert p.source == "skeleton"
+            else:
+                assert p.source == expected, i
         if expected == "skin":
             assert p.position_m == (0.3, 0.1, 1.2) and p.skeleton_m is not None  # still shown
     # Off (0): the original rule, whatever the jitter.
