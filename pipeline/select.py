@@ -10,6 +10,7 @@ the rest. The rules are pure functions; ``SelectorNode`` adds the error-and-wait
 from __future__ import annotations
 
 import math
+import statistics
 from collections import deque
 
 import numpy as np
@@ -96,13 +97,6 @@ CHI2_3_MEDIAN = 2.366  # median of a chi-square with 3 degrees of freedom
 JITTER_MIN = 3
 
 
-def _median(q: deque[float]) -> float:
-    """The median of a few values (np.median's, without its machinery)."""
-    s = sorted(q)
-    n = len(s)
-    return s[n // 2] if n % 2 else 0.5 * (s[n // 2 - 1] + s[n // 2])
-
-
 class JointJitter:
     """How much each hand joint jitters, measured: the robust standard deviation of its noise from
     second differences over the last ``JITTER_WINDOW`` frames (from ``JITTER_MIN`` on). White noise
@@ -135,7 +129,8 @@ class JointJitter:
                 if len(h) == 3:
                     d2 = h[2] - 2.0 * h[1] + h[0]
                     self._d2.setdefault(j, deque(maxlen=JITTER_WINDOW)).append(float(d2 @ d2))
-        return {j: math.sqrt(_median(q) / (6.0 * CHI2_3_MEDIAN)) for j, q in self._d2.items() if len(q) >= JITTER_MIN}
+        return {j: math.sqrt(statistics.median(q) / (6.0 * CHI2_3_MEDIAN))
+                for j, q in self._d2.items() if len(q) >= JITTER_MIN}
 
 
 class SelectorNode:
