@@ -8,7 +8,8 @@ label from the render's truth (``hand``: within 8 cm of either true palm centre;
 the labelled surface nearest it, as the suite scores a wrong position):
 
 - ``cover``: the share of the depth band's pixels inside its image box, at its depth, that pass the
-  colour test (``hypotheses.skin_cover``; the patchy rule, ``COVER_MIN``);
+  colour test, as the node measures it for the patchy rule (``Hypothesis.cover_fn``,
+  ``hypotheses.skin_cover``; ``COVER_MIN``);
 - ``across_m``: how wide it is across on the image, in metres at its depth
   (``hypotheses.image_across_m``; the sliver rule, ``SLIVER_M``);
 - whether it was followed, whether a healthy skeleton was there, its size.
@@ -42,7 +43,7 @@ def episode_rows(args: tuple[int, int, int]) -> list[dict[str, Any]]:
     from pipeline.recording import Recording
     from pipeline.skin import node as skin_node
     from pipeline.skin.depth import back_project
-    from pipeline.skin.hypotheses import image_across_m, skin_cover
+    from pipeline.skin.hypotheses import image_across_m
     from pipeline.sources.episodes import CLASSES, Episode
     from pipeline.suite import landed_on
 
@@ -57,13 +58,10 @@ def episode_rows(args: tuple[int, int, int]) -> list[dict[str, Any]]:
 
     def spy(self: Any, cfg_: Any, frame: Any, s: Any, arms: Any, pred: Any) -> Any:
         out = decide(self, cfg_, frame, s, arms, pred)
-        if s.skin is None or s.cand is None:
+        if s.skin is None:
             return out
         truth = rendered[frame.seq][1]
-        u, v, z = s.cand
         su, sv, sz = s.skin
-        w = frame.shape[1]
-        is_skin = np.isin(v * w + u, sv * w + su)
         hands = truth.hands[np.isfinite(truth.hands).all(axis=1)]
         for h in s.hyps:
             if h.reason is not None and h.reason != "too small":
@@ -77,7 +75,8 @@ def episode_rows(args: tuple[int, int, int]) -> list[dict[str, Any]]:
             p3 = back_project(su[h.idx], sv[h.idx], sz[h.idx], frame.K)
             rows.append({"episode": index, "frame": frame.seq, "label": label, "reason": h.reason,
                          "followed": h is out.followed, "skeleton": arms is not None,
-                         "cover": skin_cover(su[h.idx], sv[h.idx], sz[h.idx], u, v, z, is_skin),
+                         # The node's own measure (``Hypothesis.cover_fn``), as the patchy rule asks it.
+                         "cover": h.cover_fn() if h.cover_fn is not None else None,
                          "across_m": image_across_m(p3), "size_m": [float(x) for x in h.size]})
         return out
 
@@ -98,7 +97,8 @@ def summary(rows: list[dict[str, Any]]) -> str:
     for name, limit in (("cover", COVER_MIN), ("across_m", SLIVER_M)):
         lines.append(f"{name} (limit {limit}): percentiles 5/25/50, share below the limit (all / no skeleton)")
         for label in sorted({r["label"] for r in rows}):
-            sel = [r for r in rows if r["label"] == label and (name != "cover" or r["reason"] is None)]
+            sel = [r for r in rows if r["label"] == label and r[name] is not None
+                   and (name != "cover" or r["reason"] is None)]
             if not sel:
                 continue
             a = np.array([r[name] for r in sel])
