@@ -12,7 +12,8 @@ A skin region (a Euclidean cluster of skin points) is not yet a hand:
   At a true end, the ``hand.length_m`` of surface nearest the tip is a candidate, if what lies
   behind it is a limb (narrower than ``hand.limb_width_m``), not the edge of a wider surface (a
   torso, a box). A flat one is an open hand, half of whose length is fingers: its palm centre is
-  three quarters of the way from the tip (``open_hand_surface``), not at the median of what is seen;
+  three quarters of the way from the tip (``open_palm_surface``), not at the median of what is seen
+  (a fist's palm centre), and one of a thickness between the two is weighted between them (``fist_weight``);
 - a flat region (thickness, once the sensor's noise is taken off, below ``hand.flat_ratio`` of its
   width) is a box face, a sheet or a wall: never a hand, whatever its size or where it is cut;
 - a region hidden at one end (by a nearer surface, or the image border) is as long as what is seen
@@ -117,6 +118,12 @@ class Hypothesis:
     # The skin share of the surface at its depth in its image box (``COVER_MIN``), measured when asked.
     cover_fn: Callable[[], float] | None = None
     _patchy: bool | None = None
+    # An extremity's two palm estimates, kept so that the followed hand's open-or-fist weight can be
+    # taken over its last frames (``OpenOrFist``), not this one alone: the open hand's palm
+    # (``open_palm_surface``), the median of what is seen (a fist's), and the variance that weighs them.
+    open_position: np.ndarray | None = None
+    fist_position: np.ndarray | None = None
+    excess_var_m2: float = 0.0  # thinnest-axis variance less the sensor's (signed: noise can make it < 0)
 
     @property
     def patchy(self) -> bool:
@@ -470,36 +477,68 @@ def extremities(cl: Clusters, k: int, goes_on: Callable[[np.ndarray, np.ndarray,
     return tips
 
 
-OPEN_FLAT_M = 0.007  # a hand whose visible surface is thinner than this (sensor noise taken off) is open
-PALM_ALONG = 0.75  # ... and its palm centre lies this share of its length from the fingertips
-# The thickness left once the depth noise is taken off is less sure as the noise grows (and the
-# noise model is only a model): with more than OPEN_NEAR_SIGMA_M of noise (beyond ~2 m) only a
-# surface flatter than OPEN_FLAT_FAR_M counts as open; with more than OPEN_MAX_SIGMA_M (beyond
-# ~2.3 m) a fist's relief cannot be told at all.
-OPEN_NEAR_SIGMA_M = 0.006
-OPEN_FLAT_FAR_M = 0.002
-OPEN_MAX_SIGMA_M = 0.009
+OPEN_FLAT_M = 0.007  # a surface thinner than this (sensor noise taken off) is flat: an open hand or a plane
+PALM_ALONG = 0.75  # an open hand's palm centre lies this share of its length from the fingertips
+# Open or fist, from an extremity's thickness with the sensor noise taken off (``fist_weight``): at
+# every distance measured, open hands' tips are 0-5 mm thick (median 3-5 mm), fists' 7-12 mm (10th
+# percentile 7 mm, 6 mm beyond 2.3 m), so the classes meet near OPEN_AT_M. Where they overlap a
+# hard limit puts the palm centre on the wrong estimate (3-5 cm off) for every candidate on the
+# wrong side; the mean of the two estimates, weighted by where the thickness lies on a ramp
+# OPEN_RAMP_M either side, is never more than half of that off (the estimate that minimises the
+# expected error when both are equally likely).
+OPEN_AT_M = 0.006
+OPEN_RAMP_M = 0.002
 
 
-def open_hand_surface(p: np.ndarray, body_m: np.ndarray, thickness_m: float) -> np.ndarray | None:
+def fist_weight(thickness_m: float) -> float:
+    """How much of a fist (1) or an open hand (0) an extremity of this thickness is (``OPEN_AT_M``)."""
+    return float(np.clip(0.5 + (thickness_m - OPEN_AT_M) / (2 * OPEN_RAMP_M), 0.0, 1.0))
+
+
+def open_palm_surface(p: np.ndarray, body_m: np.ndarray) -> np.ndarray | None:
     """Where an open hand's palm is on its visible surface, for an extremity whose points are ``p``
-    and whose region goes on towards ``body_m`` (the wrist side); None for a fist. A flat extremity
-    is an open hand: half of its length is fingers, so the median of what is seen lies well ahead
-    of the palm; the palm centre is ``PALM_ALONG`` of the way from the tip (the end away from the
-    body). A fist is round (thicker) and is its own middle. The noisier the depth, the flatter it
-    must be (``OPEN_FLAT_FAR_M``); where the noise exceeds ``OPEN_MAX_SIGMA_M`` a fist measures as
-    flat as an open hand: the median is kept."""
+    and whose region goes on towards ``body_m`` (the wrist side): half of an open hand's length is
+    fingers, so the median of what is seen lies well ahead of the palm; the palm centre is
+    ``PALM_ALONG`` of the way from the tip (the end away from the body). None for fewer than 3 points."""
+    if p.shape[0] < 3:
+        return None
     q = p.astype(np.float64)
     med = np.median(q, axis=0)
-    sigma = depth_sigma_m(float(med[2]))
-    flat = OPEN_FLAT_M if sigma <= OPEN_NEAR_SIGMA_M else OPEN_FLAT_FAR_M
-    if thickness_m >= flat or p.shape[0] < 3 or sigma > OPEN_MAX_SIGMA_M:
-        return None
     axis = principal(q)[1][:, 0]
     if float((body_m - med) @ axis) < 0:
         axis = -axis  # along the hand towards the wrist
     s = (q - med) @ axis
     return med + (float(s.min()) + PALM_ALONG * float(s.max() - s.min())) * axis
+
+
+OPEN_WINDOW = 5  # the followed hand's open-or-fist weight pools its thickness over this many frames ...
+OPEN_WINDOW_S = 0.3  # ... seen within this long (a hand opens or closes in a few tenths of a second)
+
+
+class OpenOrFist:
+    """How open the followed hand is, from the thickness of its last ``OPEN_WINDOW`` frames rather
+    than this one's. Far away one frame's thickness is noisy (its variance is estimated from a few
+    hundred points whose depth noise is most of it), and the palm centre would move frame to frame
+    between the open and the fist estimate; the mean of the variances is the same test on more
+    points. A new track starts afresh."""
+
+    def __init__(self) -> None:
+        self.track: int | None = None
+        self.seen: list[tuple[float, float]] = []  # (stamp, excess variance) of the followed track
+
+    def reset(self) -> None:
+        self.track, self.seen = None, []
+
+    def place(self, t: float, track: int | None, h: Hypothesis) -> np.ndarray:
+        """The palm centre of ``h``, the followed hand of track ``track`` at ``t``."""
+        if track != self.track:
+            self.track, self.seen = track, []
+        if h.open_position is None or h.fist_position is None:
+            return h.position  # not an extremity (or no open estimate): its own estimate stands
+        self.seen = [s for s in self.seen[-(OPEN_WINDOW - 1):] if t - s[0] <= OPEN_WINDOW_S] + [(t, h.excess_var_m2)]
+        pooled = sum(v for _, v in self.seen) / len(self.seen)
+        w = fist_weight(float(np.sqrt(max(pooled, 0.0))))
+        return h.open_position + w * (h.fist_position - h.open_position)
 
 
 def palm_centre(surface_m: np.ndarray, offset_m: float) -> np.ndarray:
@@ -547,7 +586,7 @@ def _hypothesis(idx: np.ndarray, pts: np.ndarray, u: np.ndarray, v: np.ndarray, 
     cut = cut or float(zs.max()) >= band_m[1] - BAND_CUT_M or float(zs.min()) <= band_m[0] + BAND_CUT_M
     z = float(surface[2])
     hyp = Hypothesis(idx, palm_centre(surface, offset_m), z, size, thickness(sd, z), float(sd[1]), bbox, bool(cut),
-                     extremity, region)
+                     extremity, region, excess_var_m2=float(sd[2] ** 2 - depth_sigma_m(z) ** 2))
     if is_flat(size, sd, z, cfg):
         hyp.reason, hyp.detail = "flat", f"{100 * hyp.thickness_m:.1f} cm thick over {100 * size[1]:.0f} cm"
     elif size[1] >= FLAT_MIN_WIDTH_M and size[0] <= cfg.max_size_m and is_box(p, z):
@@ -689,9 +728,11 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
             hyp = _hypothesis(sel, pts, u, v, shape, k, True, cfg, offset_m, band_m)
             rest = idx[~in_tip]
             if hyp.reason is None and rest.size:
-                surface = open_hand_surface(pts[sel], pts[rest].astype(np.float64).mean(axis=0), hyp.thickness_m)
+                surface = open_palm_surface(pts[sel], pts[rest].astype(np.float64).mean(axis=0))
                 if surface is not None:
-                    hyp.position = palm_centre(surface, offset_m)
+                    hyp.open_position, hyp.fist_position = palm_centre(surface, offset_m), hyp.position
+                    w = fist_weight(hyp.thickness_m)
+                    hyp.position = hyp.open_position + w * (hyp.fist_position - hyp.open_position)
             hyp.embedded_fn = _embedded_fn(g, np.flatnonzero(in_tip))
             hyp.cover_fn = cover_of(sel)
             if hyp.reason is None and tip.width_behind_m > cfg.limb_width_m:

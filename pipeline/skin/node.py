@@ -25,6 +25,7 @@ from pipeline.skin.hypotheses import (
     BandGrid,
     GoesOn,
     Hypothesis,
+    OpenOrFist,
     attached_points,
     hypotheses,
     leads_into,
@@ -152,6 +153,7 @@ class SkinNode:
         self.tuner = ThresholdTuner()
         self.track = HandTrack()
         self.identity = HandIdentity()
+        self.shape = OpenOrFist()
         self.heads = HeadTracks()
         self.calibrator = PersonCalibrator()
         self._frozen = FrozenJoints()
@@ -169,6 +171,7 @@ class SkinNode:
         self._whole_len = None
         self.track.reset()
         self.identity.reset()
+        self.shape.reset()
         self.heads.reset()
         self.calibrator.reset()
 
@@ -429,6 +432,8 @@ class SkinNode:
         robot = np.asarray(cfg.robot.camera_position_m)
         chosen = self.identity.choose(frame.stamp_s, s.hyps, pred, robot, arms.hands if arms is not None else [],
                                       s.covered, cfg.hand, cfg.track.lost_after_s)
+        if chosen is not None:
+            chosen.position = self.shape.place(frame.stamp_s, self.identity.followed_id, chosen)
         cands = self._candidates(cfg, s.hyps, chosen, robot)
         rejected = sum(1 for c in cands if c.status == "rejected")
         if chosen is None and not s.hyps:

@@ -2,23 +2,32 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
 from pipeline.config import Config, HandConfig
 from pipeline.skin.clusters import euclidean_clusters
 from pipeline.skin.hypotheses import (
+    OPEN_AT_M,
     OPEN_FLAT_M,
+    OPEN_RAMP_M,
+    OPEN_WINDOW,
     SLIVER_M,
     BandGrid,
     GoesOn,
+    Hypothesis,
+    OpenOrFist,
     attached_points,
+    depth_sigma_m,
+    fist_weight,
     hypotheses,
     image_across_m,
     is_box,
     is_flat,
     leads_into,
-    open_hand_surface,
+    open_palm_surface,
     principal,
     shape_score,
     skeleton_splits,
@@ -300,19 +309,74 @@ def test_an_open_hand_at_the_end_of_a_forearm_is_placed_at_its_palm_not_its_midd
     assert fist.thickness_m >= OPEN_FLAT_M
     sel = pts_f[fist.idx]
     assert np.allclose(fist.position, np.median(sel, axis=0), atol=1e-6)
-    assert open_hand_surface(sel, np.array([0.0, 0.0, 1.5]), fist.thickness_m) is None
+    assert fist_weight(fist.thickness_m) == 1.0
 
 
-@pytest.mark.parametrize(("z_m", "thickness_m", "judged"), [(1.5, 0.005, True), (2.2, 0.005, False), (2.2, 0.001, True),
-                                                        (2.6, 0.0, False)])
-def test_the_noisier_the_depth_the_flatter_an_open_hand_must_be(z_m: float, thickness_m: float, judged: bool) -> None:
-    # A 16 cm strip along +x, its body (the wrist side) towards -x: what counts as flat depends on
-    # the depth noise at its distance; beyond ~2.3 m nothing is judged (a fist measures flat there).
-    p = np.stack([np.linspace(0.0, 0.16, 50), np.zeros(50), np.full(50, z_m)], axis=1)
-    out = open_hand_surface(p, np.array([-0.3, 0.0, z_m]), thickness_m)
-    assert (out is not None) == judged
-    if judged:
-        assert out is not None and abs(out[0] - 0.04) < 0.005  # a quarter of the way from the wrist end
+def test_a_thickness_between_an_open_hand_and_a_fist_weighs_both_estimates() -> None:
+    assert fist_weight(0.0) == 0.0 and fist_weight(OPEN_AT_M - OPEN_RAMP_M) == 0.0
+    assert fist_weight(OPEN_AT_M) == 0.5
+    assert fist_weight(OPEN_AT_M + OPEN_RAMP_M) == 1.0 and fist_weight(0.02) == 1.0
+    w = [fist_weight(t) for t in np.linspace(0.0, 0.012, 25)]
+    assert all(b >= a for a, b in itertools.pairwise(w))
+    # The open hand's palm: a quarter of the way from the wrist end of a 16 cm strip (its body
+    # towards -x), whichever way round its points come.
+    p = np.stack([np.linspace(0.0, 0.16, 50), np.zeros(50), np.full(50, 1.5)], axis=1)
+    for q in (p, p[::-1]):
+        out = open_palm_surface(q, np.array([-0.3, 0.0, 1.5]))
+        assert out is not None and abs(out[0] - 0.04) < 0.005
+    assert open_palm_surface(p[:2], np.array([-0.3, 0.0, 1.5])) is None
+
+
+def _tip(z_m: float, thickness_m: float) -> Hypothesis:
+    """A hand candidate at the end of a forearm, with its open-hand and fist palm estimates 4 cm apart."""
+    return Hypothesis(np.arange(10), np.zeros(3), z_m, np.array([0.16, 0.08, 0.01]), thickness_m, 0.02, (0, 0, 9, 9),
+                      False, True, 0, open_position=np.array([0.0, 0.0, z_m]),
+                      fist_position=np.array([0.0, 0.04, z_m]), excess_var_m2=thickness_m**2)
+
+
+def test_the_followed_hands_open_or_fist_weight_pools_its_last_frames() -> None:
+    # One frame's thickness straddles the middle of the ramp (4.5, 7.5, 4.5 mm ...): frame by frame
+    # the palm centre would move 3 cm back and forth; pooled, it stays within 8 mm.
+    shape = OpenOrFist()
+    thick = [OPEN_AT_M + (-0.75 if i % 2 == 0 else 0.75) * OPEN_RAMP_M for i in range(12)]
+    alone = [fist_weight(t) * 0.04 for t in thick]
+    placed = [shape.place(i / 30, 7, _tip(2.2, t))[1] for i, t in enumerate(thick)]
+    assert max(alone) - min(alone) > 0.025
+    assert max(placed[OPEN_WINDOW:]) - min(placed[OPEN_WINDOW:]) < 0.008
+    # A fist (thick in every frame) stays a fist; a hand that closes (clearly thick) is one at once.
+    assert all(shape.place(1 + i / 30, 8, _tip(2.2, 0.012))[1] == 0.04 for i in range(5))
+    closing = [shape.place(2 + i / 30, 9, _tip(2.2, 0.0 if i < 6 else 0.02))[1] for i in range(6 + OPEN_WINDOW)]
+    assert closing[:6] == [0.0] * 6 and closing[6:] == [0.04] * OPEN_WINDOW
+    # Another track starts afresh; frames older than the window's time do not count.
+    assert shape.place(3.0, 10, _tip(2.2, 0.012))[1] == 0.04
+    shape.place(4.0, 11, _tip(2.2, 0.0))
+    assert shape.place(5.0, 11, _tip(2.2, 0.012))[1] == 0.04
+    # Not an extremity (no two estimates): its own position stands.
+    whole = _tip(1.5, 0.0)
+    whole.open_position = None
+    whole.position = np.array([1.0, 2.0, 3.0])
+    assert shape.place(7.0, 13, whole).tolist() == [1.0, 2.0, 3.0]
+
+
+def test_pooling_the_thickness_steadies_the_palm_centre_where_the_depth_is_noisy() -> None:
+    # An open hand 2 mm thick, 2.2 m away, sampled with the sensor's noise (300 points a frame, as
+    # the depth band gives a hand there): one frame's weight wanders, the pooled one much less.
+    rng = np.random.default_rng(5)
+    z = 2.2
+    sigma = depth_sigma_m(z)
+    shape, alone, pooled = OpenOrFist(), [], []
+    for i in range(300):
+        n = 300
+        p = np.stack([rng.uniform(0, 0.16, n), rng.uniform(0, 0.08, n),
+                      z + rng.normal(0, 0.002, n) + rng.normal(0, sigma, n)], axis=1)
+        sd = principal(p)[2]
+        var = float(sd[2] ** 2 - sigma**2)
+        h = _tip(z, 0.0)
+        h.excess_var_m2 = var
+        alone.append(fist_weight(float(np.sqrt(max(var, 0.0)))))
+        pooled.append(shape.place(i / 30, 1, h)[1] / 0.04)
+    assert np.std(pooled) < 0.6 * np.std(alone)
+    assert np.mean(pooled) < 0.35  # mostly the open estimate
 
 
 def test_a_patch_whose_outline_is_a_surface_at_its_depth_is_embedded() -> None:
