@@ -292,7 +292,7 @@ class HeadFinderConfig(_Model):
     enabled: bool = Field(True, description="find heads as head-sized skin blobs on top of a silhouette "
                           "(nothing of the same depth above, shoulders below), keep them as tracks, remove them")
     min_width_m: float = Field(0.115, gt=0.0, le=1.0, description="narrowest face (silhouette width at the "
-                               "blob's centre)")
+                               "blob's centre: the lower quartile of its rows within 4 cm)")
     max_width_m: float = Field(0.28, gt=0.0, le=2.0, description="widest face")
     shoulders_ratio: float = Field(1.6, ge=1.0, le=10.0, description="the silhouette below the head (shoulders) "
                                    "is at least this many times wider than the face")

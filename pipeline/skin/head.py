@@ -4,7 +4,8 @@ A face is a head-sized skin blob on top of a person's silhouette. Around a skin 
 depth image is cut into the layer of surfaces at the candidate's depth (``face.head.layer_m``);
 row by row, the silhouette's width through the candidate's centre is measured:
 
-- at the candidate's centre it is a face's width (``min_width_m`` - ``max_width_m``);
+- at the candidate's centre it is a face's width (``min_width_m`` - ``max_width_m``; the lower
+  quartile of its rows within 4 cm: a hand beside the face widens the rows it touches);
 - above it the silhouette ends within a head's height (hair, then nothing at that depth);
 - below it, a head's height down, it is at least ``shoulders_ratio`` times wider (the shoulders).
 
@@ -72,8 +73,11 @@ def head_shape(depth_mm: np.ndarray, K: np.ndarray, centre_m: np.ndarray, top_px
     c0 = int(np.clip(round((uc - u0) / step), 0, cols.size - 1))
     width_m = _runs_through(layer, c0) * step / ppm
     off_m = (rows - vc) / ppm  # metres below the centre (image down)
+    # The face's width where nothing touches it: a hand or an object beside the face at its depth
+    # widens the rows it touches and never narrows one, so a low quantile of the face's rows (not
+    # their median) is its own width; not the narrowest, which a single dropout row would decide.
     face = width_m[np.abs(off_m) <= 0.04]
-    face_w = float(np.median(face)) if face.size else 0.0
+    face_w = float(np.sort(face)[(face.size - 1) // 4]) if face.size else 0.0
     # Upwards from the blob's top, along the centre column: how far does the same surface go on?
     col = layer[:, c0]
     k = int(np.searchsorted(rows, top_px))

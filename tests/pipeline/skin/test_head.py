@@ -133,3 +133,18 @@ def test_the_face_stays_removed_after_the_skeleton_is_lost() -> None:
     on_face = [float(np.linalg.norm(np.asarray(res.object_m) - f.face_gt_m)) < 0.12
                for f, _, res in run(ep, 90) if res.object_m is not None]
     assert on_face and not any(on_face)
+
+
+def test_a_hand_beside_the_face_does_not_hide_the_head() -> None:
+    # Suite seed 5, episode 9, frame 47: leaning, the hand (with a tan box) beside the face at its
+    # depth, the skeleton lost from the start. The hand joins the silhouette in half of the face's
+    # rows (24-28 cm wide there): measured by their median the face was too wide for its shoulders,
+    # so no head was found and the face was followed as a hand. Touching things only widen rows: the
+    # face's own width is its rows' lower quartile.
+    from pipeline.sources.episodes import Episode
+
+    f, _ = Episode(5, 9).render(47)
+    # The face candidate as the skin node measured it: its skin centroid, top row and surface depth.
+    shape = head_shape(f.depth_mm, f.K, np.array([-0.328, -0.155, 1.103]), 132, 1.100, HF)
+    assert shape.head, shape
+    assert HF.min_width_m <= shape.face_w_m <= 0.18

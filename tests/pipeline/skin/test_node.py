@@ -142,3 +142,19 @@ def test_the_followed_open_hand_stays_followed_when_the_border_cuts_it() -> None
     errs, n = errors_cm(run(ep, 60))
     assert n >= 55
     assert int((errs[20:] <= 10).sum()) >= 36, np.round(errs[20:], 1)
+
+
+def test_a_far_open_hand_keeps_its_palm_centre_from_frame_to_frame() -> None:
+    # Random-suite episode 22 (suite seed 0): an open hand hanging 2.2-2.35 m away, where one frame's
+    # thickness straddles what tells an open hand from a fist. Decided frame by frame, the palm
+    # centre flipped between the open hand's and the fist's estimate (1.6 and 5.7 cm off in turn,
+    # frames 7-17); weighed by thickness pooled over the followed hand's last frames, it stays put.
+    from pipeline.sources.episodes import Episode
+    from tests.pipeline.scenes import errors_cm, run
+
+    ep = Episode(0, 22)
+    assert ep.conditions["hand_shape"] == "open" and ep.conditions["distance"] == "far"
+    errs, n = errors_cm(run(ep, 29))
+    assert n == 29 and np.isfinite(errs[3:]).all()
+    assert float(errs[3:].max()) < 3.5, np.round(errs, 1)
+    assert float(np.abs(np.diff(errs[3:])).max()) < 1.5, np.round(errs, 1)
