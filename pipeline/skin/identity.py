@@ -131,6 +131,14 @@ def _agrees(h: Hypothesis, skeleton_hands: Sequence[np.ndarray]) -> bool:
     return any(float(np.linalg.norm(s - h.position)) <= AGREE_M for s in skeleton_hands)
 
 
+def _two_hands(a: Hypothesis, b: Hypothesis, skeleton_hands: Sequence[np.ndarray]) -> bool:
+    """Does a healthy skeleton put a hand on each of ``a`` and ``b`` (within ``AGREE_M``) and none on
+    both?"""
+    on = [(float(np.linalg.norm(s - a.position)) <= AGREE_M, float(np.linalg.norm(s - b.position)) <= AGREE_M)
+          for s in skeleton_hands]
+    return any(x and not y for x, y in on) and any(y and not x for x, y in on)
+
+
 @dataclass
 class Tentative:
     id: int
@@ -318,7 +326,7 @@ class HandIdentity:
             # The other hand came nearer: not another part of the followed hand's own limb (the elbow
             # of its bare arm: the same skin region, within a forearm of it), which is seen.
             nearer = [h for h in confirmed if dist(h) < dist(followed) - cfg.switch_margin_m
-                      and not self._same_limb(h, followed)]
+                      and not self._same_limb(h, followed, skeleton_hands)]
             if nearer:
                 return self._take(t, min(nearer, key=dist), followed, cfg)
             return followed
@@ -371,9 +379,14 @@ class HandIdentity:
         return min(near, key=lambda s: float(np.linalg.norm(s - pos))) if near else None
 
     @staticmethod
-    def _same_limb(h: Hypothesis, followed: Hypothesis) -> bool:
+    def _same_limb(h: Hypothesis, followed: Hypothesis, skeleton_hands: Sequence[np.ndarray] = ()) -> bool:
         one = h.region == followed.region or h.region in followed.joined or followed.region in h.joined
-        return one and float(np.linalg.norm(h.position - followed.position)) < FOREARM_M
+        if not one or float(np.linalg.norm(h.position - followed.position)) >= FOREARM_M:
+            return False
+        # Two hands whose fingertips touch are one skin region (and a hand's fingers split from its
+        # palm by a depth step are joined to it as a limb): where a healthy skeleton puts a hand on
+        # each, and neither on both, they are the two hands, not one limb.
+        return not _two_hands(h, followed, skeleton_hands)
 
     def nearer_pending(self, t: float, followed_m: np.ndarray, robot_m: np.ndarray, cfg: HandConfig) -> bool:
         """Is a candidate seen lately nearer the robot than the followed hand, and not yet confirmed?

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import cv2
 import numpy as np
@@ -121,6 +122,18 @@ class Arms:
             if 0.0 <= t < FOREARM_T and off < FOREARM_RADIUS_M:
                 return t
         return None
+
+
+def _vouches(arms: Arms, hyps: list[Hypothesis], p: np.ndarray) -> bool:
+    """Does a healthy skeleton hand joint vouch for the candidate at ``p``: within ``ON_HAND_M`` of
+    it, and no other live candidate nearer that joint? A joint is one hand: the fingers of the other
+    hand touching its own, 14 cm from it, are not what it vouches for."""
+    live = [h.position for h in hyps if h.reason is None]
+    for j in arms.hands:
+        d = float(np.linalg.norm(j - p))
+        if d <= ON_HAND_M and all(d <= float(np.linalg.norm(j - q)) for q in live):
+            return True
+    return False
 
 
 @dataclass
@@ -407,8 +420,7 @@ class SkinNode:
                                     (sc.depth.near_m, sc.depth.far_m), np.asarray(cfg.robot.camera_position_m),
                                     [c[0] for c in arms.chains])
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
-        leads_into(hyps, pts, su, sv, cl, stride,
-                   None if arms is None else lambda p: bool(arms.near_hand(p[None, :], ON_HAND_M)[0]))
+        leads_into(hyps, pts, su, sv, cl, stride, None if arms is None else partial(_vouches, arms, hyps))
 
         def covered(p: np.ndarray) -> bool:
             px = pixel(p)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable, Sequence
+from functools import partial
 
 import numpy as np
 import pytest
@@ -537,10 +539,13 @@ def test_a_hand_on_a_box_is_still_split_off_where_the_skeleton_puts_it() -> None
     assert np.linalg.norm(split.position - centre) < 0.05
 
 
-def _arm_and_split_fist(back_m: float, at: tuple[float, float] = (0.4, 0.0)) -> tuple[list, list]:
+def _arm_and_split_fist(back_m: float, at: tuple[float, float] = (0.4, 0.0), extra: Sequence[Hypothesis] = (),
+                        vouch: Callable[[list[Hypothesis]], Callable[[np.ndarray], bool]] | None = None,
+                        ) -> tuple[list, list]:
     """The forearm of ``_arm_and_hand`` with its fist ``back_m`` farther from the camera (a depth
     step splits them into two regions) and centred at (x, y) = ``at``: the forearm tips, and the
-    whole candidates, after ``leads_into``."""
+    whole candidates, after ``leads_into`` (with the ``extra`` candidates, and ``vouch(hyps)`` for
+    its ``on_hand``)."""
     pts, u, v, continues = _arm_and_hand()
     fist = pts[:, 0] > 0.35
     pts[fist, 2] += back_m
@@ -550,9 +555,10 @@ def _arm_and_split_fist(back_m: float, at: tuple[float, float] = (0.4, 0.0)) -> 
     v = (525 * pts[:, 1] / pts[:, 2] + 240).astype(np.int64)
     cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
     assert cl.count == 2
-    hyps = hypotheses(pts, u, v, cl, lambda i: continues[i], (480, 640), CFG, 0.0)
-    leads_into(hyps, pts, u, v, cl, 4)
-    return [h for h in hyps if h.extremity], [h for h in hyps if not h.extremity and h.reason is None]
+    hyps = hypotheses(pts, u, v, cl, lambda i: continues[i], (480, 640), CFG, 0.0) + list(extra)
+    leads_into(hyps, pts, u, v, cl, 4, None if vouch is None else vouch(hyps))
+    return ([h for h in hyps if h.extremity],
+            [h for h in hyps if not h.extremity and h.reason is None and all(h is not x for x in extra)])
 
 
 def test_a_forearm_that_leads_into_a_fist_beyond_its_tip_is_not_the_hand() -> None:
@@ -566,3 +572,21 @@ def test_a_forearm_that_leads_into_a_fist_beyond_its_tip_is_not_the_hand() -> No
     for back, at in ((0.3, (0.4, 0.0)), (0.08, (0.15, 0.13))):
         tips, _ = _arm_and_split_fist(back, at)
         assert any(t.reason is None for t in tips), (back, at)
+
+
+def test_a_skeleton_hand_vouches_only_for_the_candidate_nearest_it() -> None:
+    # Suite seed 0 episode 87: two open hands whose fingertips touch. The fingers of one, split from
+    # its palm by a depth step, lead into that palm; the tracker's joint of the other hand lies 14 cm
+    # from them (within ON_HAND_M) and vouched for them as a hand, so they were kept and taken for
+    # the hand nearest the robot. A joint is one hand: it vouches for the candidate nearest it.
+    from pipeline.skin.node import Arms, _vouches
+
+    other = Hypothesis(np.arange(10), np.array([0.2, -0.12, 1.47]), 1.47, np.array([0.1, 0.07, 0.03]), 0.01,
+                       0.02, (0, 0, 10, 10), False, False, 9)
+    arms = Arms([], [np.array([0.21, -0.10, 1.47])])  # on ``other``, 13 cm from the forearm's tip
+    tips, _ = _arm_and_split_fist(0.08, extra=[other], vouch=lambda hyps: partial(_vouches, arms, hyps))
+    assert tips and tips[0].reason == "leads into a hand"
+    # The control: with no other candidate the joint is nearest the tip, and vouches for it (the fist
+    # beyond it, 24 cm from the joint, does not take the tip's place).
+    tips, _ = _arm_and_split_fist(0.08, vouch=lambda hyps: partial(_vouches, arms, hyps))
+    assert tips and tips[0].reason is None

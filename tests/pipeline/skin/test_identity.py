@@ -289,6 +289,30 @@ def test_another_part_of_the_followed_hands_own_region_never_takes_over() -> Non
     assert picks[-1] == elbow
 
 
+def test_two_hands_touching_in_one_region_are_two_hands_where_the_skeleton_puts_one_on_each() -> None:
+    """Two open hands whose fingertips touch are one skin region; following the one farther from the
+    robot, the nearer one is no elbow of its limb when a healthy skeleton puts a hand joint on each
+    (and neither on both): it takes over as any other nearer hand does. Without the skeleton, or with
+    one joint on both, the one-region rule stands."""
+    far, near = (-0.16, 0.0, 0.98), (0.0, 0.0, 0.98)
+    robot = np.array([0.03, 0.12, 0.72])  # nearer to ``near`` by 6 cm
+
+    def run(skeleton: list[np.ndarray]) -> tuple[float, ...]:
+        ident = HandIdentity()
+        pred, last = np.asarray(far), far
+        for k in range(3 + CFG.confirm_frames + 2):
+            hyps = [hyp(far, region=3)] + ([hyp(near, region=3)] if k >= 3 else [])
+            got = ident.choose(k * 0.033, hyps, None if k < 2 else (pred, COV), robot,
+                               skeleton if k >= 3 else [], everywhere, CFG, 0.5)
+            if got is not None:
+                pred, last = got.position, tuple(got.position)
+        return last
+
+    assert run([np.array([-0.17, 0.0, 1.0]), np.array([0.01, 0.0, 1.0])]) == near
+    assert run([]) == far
+    assert run([np.array([-0.08, 0.0, 1.0])]) == far  # one joint between them agrees with both
+
+
 def test_a_piece_of_a_limb_seen_whole_is_no_hand_until_it_moves_out() -> None:
     """The followed hand goes behind the back; the arm it hung from was seen whole a frame before,
     its hand end out of sight (``Hypothesis.limb``). The stub of that arm left in view, inside the
