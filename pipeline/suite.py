@@ -174,7 +174,7 @@ def figures(scores: Sequence[EpisodeScore]) -> dict[str, Any]:
         "object_pct": pct(obj, n),
         "other_person_frames": int((landed == OTHER).sum()),
         "body_frames": int((landed == BODY).sum()),
-        "other_hand_frames": int((landed == HAND).sum()),  # the followed person's other hand
+        "other_hand_frames": int((landed == HAND).sum()),  # either hand of the followed person, > 10 cm off
         "false_rate": pct(int((have & hid).sum()), int(hid.sum())),
         "unavailable_because": dict(sorted(misses.items(), key=lambda kv: -kv[1])[:8]),
         "skin": {"availability": pct(int((vis & skin_have).sum()), int(vis.sum())),
