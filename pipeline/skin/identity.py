@@ -134,8 +134,7 @@ def _agrees(h: Hypothesis, skeleton_hands: Sequence[np.ndarray]) -> bool:
 def _two_hands(a: Hypothesis, b: Hypothesis, skeleton_hands: Sequence[np.ndarray]) -> bool:
     """Does a healthy skeleton put a hand on each of ``a`` and ``b`` (within ``AGREE_M``) and none on
     both?"""
-    on = [(float(np.linalg.norm(s - a.position)) <= AGREE_M, float(np.linalg.norm(s - b.position)) <= AGREE_M)
-          for s in skeleton_hands]
+    on = [(_agrees(a, [s]), _agrees(b, [s])) for s in skeleton_hands]
     return any(x and not y for x, y in on) and any(y and not x for x, y in on)
 
 
@@ -379,7 +378,7 @@ class HandIdentity:
         return min(near, key=lambda s: float(np.linalg.norm(s - pos))) if near else None
 
     @staticmethod
-    def _same_limb(h: Hypothesis, followed: Hypothesis, skeleton_hands: Sequence[np.ndarray] = ()) -> bool:
+    def _same_limb(h: Hypothesis, followed: Hypothesis, skeleton_hands: Sequence[np.ndarray]) -> bool:
         one = h.region == followed.region or h.region in followed.joined or followed.region in h.joined
         if not one or float(np.linalg.norm(h.position - followed.position)) >= FOREARM_M:
             return False
