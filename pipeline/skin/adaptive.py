@@ -24,21 +24,26 @@ MIN_PIXELS = 20
 
 def percentiles(x: np.ndarray, ps: tuple[float, ...]) -> np.ndarray:
     """``np.percentile(x, ps, axis=0)`` (its default linear method), the same numbers to the bit,
-    without its generic machinery: a quarter of the cost for the few hundred pixels of a hand."""
+    without its generic machinery: the few order statistics it needs by one partition, not a sort."""
     n = x.shape[0]
-    srt = np.sort(x, axis=0)
-    out = []
+    picks = []  # per percentile: (lower order statistic, fraction towards the next)
     for p in ps:
         vi = (n - 1) * (p / 100.0)
         if vi >= n - 1:
-            out.append(srt[-1])
+            picks.append((n - 1, 0.0))
+        elif vi < 0:
+            picks.append((0, 0.0))
+        else:
+            k = int(np.floor(vi))
+            picks.append((k, vi - k))
+    kth = sorted({k for k, _ in picks} | {k + 1 for k, g in picks if g > 0})
+    part = np.partition(x, kth, axis=0)
+    out = []
+    for k, g in picks:
+        if g == 0.0:
+            out.append(part[k])
             continue
-        if vi < 0:
-            out.append(srt[0])
-            continue
-        k = int(np.floor(vi))
-        g = vi - k
-        a, b = srt[k], srt[k + 1]
+        a, b = part[k], part[k + 1]
         d = b - a
         out.append(b - d * (1 - g) if g >= 0.5 else a + d * g)  # numpy's _lerp, both branches
     return np.stack(out)

@@ -7,12 +7,20 @@ bit) plus ``roi_sigmas`` predicted standard deviations, converted to pixels at t
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
 from pipeline.config import TrackConfig
 
 POS = [0, 2, 4]
+_VEL = slice(1, 6, 2)
+_POS = slice(0, 6, 2)
+# Where dt goes in the transition matrix, and each axis's 2x2 block of the process noise: written
+# in place of ``np.eye``/``np.kron`` each frame (the same numbers, a fifth of the cost).
+_F_DT = (np.array(POS), np.array(POS) + 1)
+_Q_BLOCK = tuple(np.ix_([i, i + 1], [i, i + 1]) for i in POS)
 RESET_JUMP_M = 0.4  # a measurement this far from the prediction starts a new track (another hand)
 
 
@@ -56,20 +64,23 @@ class HandTrack:
             return None
         dt = max(t - self.last_t, 1e-4)
         f = np.eye(6)
-        for i in POS:
-            f[i, i + 1] = dt
+        f[_F_DT] = dt
         self.kf.F = f
         # filterpy's Q_discrete_white_noise(dim=2, block_size=3), the same numbers without its
         # generic block_diag (a third of this node's bookkeeping at 30 Hz).
-        q = np.array([[0.25 * dt**4, 0.5 * dt**3], [0.5 * dt**3, dt**2]])
-        self.kf.Q = np.kron(np.eye(3), q) * cfg.accel_noise**2
+        q = np.array([[0.25 * dt**4, 0.5 * dt**3], [0.5 * dt**3, dt**2]]) * cfg.accel_noise**2
+        big = np.zeros((6, 6))
+        for block in _Q_BLOCK:
+            big[block] = q
+        self.kf.Q = big
         self.kf.predict()
         self.last_t = t
         return self.position(), self.covariance()
 
     def update(self, t: float, z: tuple[float, float, float], cfg: TrackConfig) -> None:
         zz = np.asarray(z, dtype=np.float64)
-        if self.kf is None or np.linalg.norm(zz - self.position()) > RESET_JUMP_M:
+        d = zz - self.kf.x[_POS, 0] if self.kf is not None else zz
+        if self.kf is None or math.sqrt(float(d @ d)) > RESET_JUMP_M:  # np.linalg.norm's own sum
             self._start(t, zz, cfg)
             return
         sigma = _measurement_sigma(cfg, float(zz[2]))
@@ -78,15 +89,15 @@ class HandTrack:
 
     def position(self) -> np.ndarray:
         assert self.kf is not None
-        return np.asarray(self.kf.x[POS, 0], dtype=np.float64)
+        return self.kf.x[_POS, 0].astype(np.float64)
 
     def velocity(self) -> np.ndarray:
         assert self.kf is not None
-        return np.asarray(self.kf.x[[1, 3, 5], 0], dtype=np.float64)
+        return self.kf.x[_VEL, 0].astype(np.float64)
 
     def covariance(self) -> np.ndarray:
         assert self.kf is not None
-        return np.asarray(self.kf.P[np.ix_(POS, POS)], dtype=np.float64)
+        return self.kf.P[_POS, _POS].astype(np.float64)
 
 
 def search_region(pos: np.ndarray, cov: np.ndarray, K: np.ndarray, shape: tuple[int, int],
