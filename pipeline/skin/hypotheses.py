@@ -311,25 +311,32 @@ def image_direction(p: np.ndarray, d: np.ndarray) -> np.ndarray:
 
 @dataclass
 class BandGrid:
-    """The depth band on its sampling grid, built once per search: per cell, the depth of a non-skin
-    pixel (0: none) and of any pixel (inf: none); padded by ``ATTACH_CELLS`` all round."""
+    """The depth band on its sampling grid, built once per search over the searched rectangle: per
+    cell, the depth of a non-skin pixel (0: none) and of any pixel (inf: none); padded by
+    ``ATTACH_CELLS`` all round. Cell (cu, cv) of the image is ``[cv - ov + c, cu - ou + c]``."""
 
     other: np.ndarray
     near: np.ndarray
     stride: int
+    ou: int = 0  # the grid's first cell column and row in the image
+    ov: int = 0
 
     @staticmethod
     def of(band_u: np.ndarray, band_v: np.ndarray, band_z: np.ndarray, band_skin: np.ndarray,
-           shape: tuple[int, int], stride: int) -> BandGrid:
+           shape: tuple[int, int], stride: int, roi: tuple[int, int, int, int] | None = None) -> BandGrid:
+        """``roi`` (u0, v0, u1, v1): the rectangle the band was sampled in (None: the whole image);
+        nothing outside it is band, so the grid need not cover more."""
         c = ATTACH_CELLS
-        gh, gw = -(-shape[0] // stride) + 2 * c, -(-shape[1] // stride) + 2 * c
-        bu, bv = band_u // stride + c, band_v // stride + c
+        u0, v0, u1, v1 = roi if roi is not None else (0, 0, shape[1], shape[0])
+        ou, ov = u0 // stride, v0 // stride
+        gh, gw = (v1 - 1) // stride - ov + 1 + 2 * c, (u1 - 1) // stride - ou + 1 + 2 * c
+        bu, bv = band_u // stride + (c - ou), band_v // stride + (c - ov)
         other = np.zeros((gh, gw), dtype=np.float32)
         ns = ~band_skin
         other[bv[ns], bu[ns]] = band_z[ns]
         near = np.full((gh, gw), np.inf, dtype=np.float32)
         near[bv, bu] = band_z
-        return BandGrid(other, near, stride)
+        return BandGrid(other, near, stride, ou, ov)
 
 
 def skin_cover(u: np.ndarray, v: np.ndarray, z: np.ndarray, band_u: np.ndarray, band_v: np.ndarray,
@@ -377,11 +384,11 @@ def attached_points(u: np.ndarray, v: np.ndarray, z: np.ndarray,
         z0 = np.zeros(0, dtype=bool)
         return z0, z0, np.zeros((0, 2), np.float32), z0
     # The window of the grid around the region (padded coordinates: cell + c).
-    g0u, g0v = int(u.min()) // stride, int(v.min()) // stride
-    g1u, g1v = int(u.max()) // stride + 2 * c + 1, int(v.max()) // stride + 2 * c + 1
+    g0u, g0v = int(u.min()) // stride - grid.ou, int(v.min()) // stride - grid.ov
+    g1u, g1v = int(u.max()) // stride - grid.ou + 2 * c + 1, int(v.max()) // stride - grid.ov + 2 * c + 1
     other = _surface(grid.other[g0v:g1v, g0u:g1u])
     near = grid.near[g0v:g1v, g0u:g1u].copy()
-    gu, gv = u // stride - g0u + c, v // stride - g0v + c
+    gu, gv = u // stride - grid.ou - g0u + c, v // stride - grid.ov - g0v + c
     near[gv, gu] = np.inf  # the region's own nearer part (the rim of a tilted palm) hides nothing of it
     own = np.zeros(other.shape, dtype=np.uint8)
     own[gv, gu] = 1

@@ -372,7 +372,8 @@ class SkinNode:
         if cfg.face.remove_near_head:
             # A head found by its shape alone is the weakest evidence: where a healthy skeleton puts a
             # hand, the hand wins (a look-alike head on a box beside the hand must not erase it).
-            on_hand = arms.near_hand(pts, ON_HAND_M) if arms is not None else None
+            shaped = arms is not None and any(hd.source == "shape" for hd in heads)
+            on_hand = arms.near_hand(pts, ON_HAND_M) if arms is not None and shaped else None
             for hd in heads:
                 out = outside_head(pts, tuple(hd.position_m), cfg.face.radius_m)
                 keep &= out | on_hand if on_hand is not None and hd.source == "shape" else out
@@ -406,7 +407,7 @@ class SkinNode:
             pu, pv = su[idx], sv[idx]
             edge = (pu < u0 + 2 * stride) | (pu >= u1 - 2 * stride) | (pv < v0 + 2 * stride) | (pv >= v1 - 2 * stride)
             if not grid:
-                grid.append(BandGrid.of(u, v, z, is_skin, frame.shape, stride))
+                grid.append(BandGrid.of(u, v, z, is_skin, frame.shape, stride, roi))
             same, hidden, off, outline = attached_points(pu, pv, sz[idx], grid[0])
             return GoesOn(edge | hidden, same, off, outline, hidden)
 

@@ -463,6 +463,22 @@ def test_pixels_failing_the_colour_test_on_a_fist_are_no_surface_it_goes_on_into
     assert same[outline & (fu >= 352)].mean() > 0.8 and not same[outline & (fu <= 310)].any()
 
 
+def test_a_band_grid_over_the_search_region_answers_as_the_whole_frames() -> None:
+    """The grid is built over the searched rectangle only (nothing else is band): every answer for
+    a region in it is the same as from a grid over the whole image, also at the rectangle's edge."""
+    rng = np.random.default_rng(11)
+    roi = (101, 37, 263, 211)  # odd corners: off the sampling grid
+    vv, uu = np.mgrid[38:211:2, 102:263:2]
+    bu, bv = uu.ravel(), vv.ravel()
+    bz = rng.uniform(0.6, 1.4, bu.size).astype(np.float32)
+    skin = rng.random(bu.size) < 0.6
+    for sel in ((bu < 140) & (bv < 80), (bu > 200) & (bv > 150), skin):
+        sel = sel & skin
+        whole = attached_points(bu[sel], bv[sel], bz[sel], BandGrid.of(bu, bv, bz, skin, (480, 640), 2))
+        local = attached_points(bu[sel], bv[sel], bz[sel], BandGrid.of(bu, bv, bz, skin, (480, 640), 2, roi))
+        assert all(np.array_equal(a, b) for a, b in zip(whole, local))
+
+
 def test_a_box_seen_at_its_corner_is_two_planes_and_a_fist_is_not() -> None:
     # A 15 cm skin-coloured box turned 45 degrees: two faces, thick as a whole (the flat test cannot
     # see it), but every point on one of two planes. A fist and a curved palm are not.
