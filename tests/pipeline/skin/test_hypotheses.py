@@ -476,7 +476,7 @@ def test_a_band_grid_over_the_search_region_answers_as_the_whole_frames() -> Non
         sel = sel & skin
         whole = attached_points(bu[sel], bv[sel], bz[sel], BandGrid.of(bu, bv, bz, skin, (480, 640), 2))
         local = attached_points(bu[sel], bv[sel], bz[sel], BandGrid.of(bu, bv, bz, skin, (480, 640), 2, roi))
-        assert all(np.array_equal(a, b) for a, b in zip(whole, local))
+        assert all(np.array_equal(a, b) for a, b in zip(whole, local, strict=True))
 
 
 def test_a_box_seen_at_its_corner_is_two_planes_and_a_fist_is_not() -> None:
