@@ -372,8 +372,8 @@ class SkinNode:
         if cfg.face.remove_near_head:
             # A head found by its shape alone is the weakest evidence: where a healthy skeleton puts a
             # hand, the hand wins (a look-alike head on a box beside the hand must not erase it).
-            shaped = arms is not None and any(hd.source == "shape" for hd in heads)
-            on_hand = arms.near_hand(pts, ON_HAND_M) if arms is not None and shaped else None
+            on_hand = (arms.near_hand(pts, ON_HAND_M) if arms is not None and any(hd.source == "shape" for hd in heads)
+                       else None)
             for hd in heads:
                 out = outside_head(pts, tuple(hd.position_m), cfg.face.radius_m)
                 keep &= out | on_hand if on_hand is not None and hd.source == "shape" else out

@@ -7,8 +7,6 @@ bit) plus ``roi_sigmas`` predicted standard deviations, converted to pixels at t
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
@@ -79,8 +77,7 @@ class HandTrack:
 
     def update(self, t: float, z: tuple[float, float, float], cfg: TrackConfig) -> None:
         zz = np.asarray(z, dtype=np.float64)
-        d = zz - self.kf.x[_POS, 0] if self.kf is not None else zz
-        if self.kf is None or math.sqrt(float(d @ d)) > RESET_JUMP_M:  # np.linalg.norm's own sum
+        if self.kf is None or np.linalg.norm(zz - self.position()) > RESET_JUMP_M:
             self._start(t, zz, cfg)
             return
         sigma = _measurement_sigma(cfg, float(zz[2]))
