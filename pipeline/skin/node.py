@@ -619,9 +619,10 @@ class SkinNode:
             self.calibrator.learn(self._balanced(cfg, frame, hand), frame.stamp_s, "hand")
         if s.result.roi_px is not None:
             return
-        head = self._drop_behind_head(cfg, joints, frame)  # the followed person's: skeleton, else nearest
-        if head is None:
+        behind = self._drop_behind_head(cfg, joints, frame)  # the followed person's: skeleton, else nearest
+        if behind is None:
             return
+        head = behind[0]
         vouched = any(float(np.linalg.norm(t.position_m - head)) < 0.1 for t in
                       self.heads.current(frame.stamp_s, cfg.face.head_max_age_s))
         if vouched:

@@ -50,3 +50,19 @@ def test_fixed_calibration_from_the_config_drives_the_skin_branch() -> None:
     res = node.process(cfg, frame, SkeletonNode().process(cfg, frame))
     assert node.people(cfg, frame.stamp_s) and res.object_m is not None
     assert np.linalg.norm(np.array(res.object_m) - frame.hand_gt_m) < 0.03
+
+
+def test_auto_calibration_learns_the_person_from_their_face_and_keeps_tracking() -> None:
+    # The live path of ``calibration.mode: auto``: full-frame searches learn from the face the
+    # skeleton vouches for (this once raised on every full-frame search with a head).
+    scene = SyntheticScene("handover", "vga", 0)
+    cfg = apply_patch(Config(), {"skin": {"calibration": {"mode": "auto"}}})
+    node, skel = SkinNode(), SkeletonNode()
+    errs = []
+    for i in range(40):
+        frame = scene.render(i)
+        res = node.process(cfg, frame, skel.process(cfg, frame))
+        if res.object_m is not None and np.isfinite(frame.hand_gt_m).all():
+            errs.append(float(np.linalg.norm(np.array(res.object_m) - frame.hand_gt_m)))
+    assert node.calibrator.model is not None and node.calibrator.source is not None
+    assert len(errs) >= 30 and float(np.median(errs)) < 0.03
