@@ -49,6 +49,10 @@ BODY_MARGIN_M = 0.1  # a hand's surface lies within this of its joint, along the
 UPPER_BODY = np.array([J[n] for n in ("head", "neck", "torso", "left_shoulder", "right_shoulder", "left_elbow",
                                       "right_elbow", "left_hand", "right_hand", "left_hip", "right_hip")])
 FACE_BOX_GROW = 0.15
+# Too small, cut by the image border (or the depth band) where the followed hand is predicted (within
+# the bare gate): the followed hand going out of view. It stays the followed hand while any of it
+# shows, instead of leaving its place in the gate (grown by the miss) to the other hand beside it.
+LEAVING_DETAIL = "cut by the border where the followed hand is: what still shows of it"
 ON_HAND_M = 0.15  # a candidate this near a healthy skeleton's hand joint is that hand
 NEARER_HINT_M = 0.05
 FOREARM_M = 0.30  # when the tracker puts the hand on the elbow, the hand is within this of the elbow
@@ -470,6 +474,9 @@ class SkinNode:
         known = (whole[1] if whole is not None and pred is not None and whole[0] == self.identity.followed_id
                  else None)
         for hyp in hyps:
+            if (hyp.reason == "too small" and hyp.cut and pred is not None and self.identity.followed_id is not None
+                    and float(np.linalg.norm(hyp.position - pred[0])) <= cfg.hand.gate_m):
+                hyp.reason, hyp.detail = None, LEAVING_DETAIL
             if hyp.reason not in (None, "too big"):
                 continue
             # Cut by the border where the followed hand is predicted, and no longer than that hand was

@@ -158,3 +158,16 @@ def test_a_far_open_hand_keeps_its_palm_centre_from_frame_to_frame() -> None:
     assert n == 29 and np.isfinite(errs[3:]).all()
     assert float(errs[3:].max()) < 3.5, np.round(errs, 1)
     assert float(np.abs(np.diff(errs[3:])).max()) < 1.5, np.round(errs, 1)
+
+
+def test_a_followed_hand_going_out_over_the_border_is_not_swapped_for_the_other_one() -> None:
+    # Suite seed 3, episode 34: both hands reach out to the right; the followed one goes over the image
+    # border and shows less than a hand's size from frame 49 on. Before, the other hand (20 cm away,
+    # inside the gate grown by the miss) took its place for 34 frames.
+    from pipeline.sources.episodes import HAND
+    from pipeline.suite import run_episode
+
+    s = run_episode(3, 34, 60, Config().model_dump(mode="json"))
+    assert s.visible[45:60].all()  # the followed hand still shows (a few dozen pixels and more)
+    assert not (np.asarray(s.landed) == HAND).any()  # never on the other hand
+    assert np.nanmax(np.asarray(s.err_cm)[:50]) < 6.0  # and on this one while it is followed
