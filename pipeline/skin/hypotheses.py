@@ -188,14 +188,18 @@ PLANES_SHARE = 0.85  # two planes this much of a wide candidate's points lie on:
 PLANE_TRIES = 48
 BOX_FACES = 3  # a box seen from above at a corner shows three faces, at right angles to each other
 SQUARE_COS = float(np.sin(np.radians(20.0)))  # two faces' normals: at most this |cos| (90 +- 20 degrees)
+# A region split at the skeleton's hand is a box when faces at right angles hold at least this share
+# of it: most of it, not all, as a hand or forearm touching the box joins it in one region.
+BOX_REGION_SHARE = 0.5
 BOX_MAX_TOL_M = 0.01  # beyond this noise (about 1.6 m away) a fist's curvature no longer shows to a plane fit
 
 
 Plane = tuple[np.ndarray, np.ndarray]  # a point on it and its unit normal
 
 
-def _best_plane(p: np.ndarray, tol: float, rng: np.random.Generator) -> Plane | None:
-    """The plane (RANSAC over random point triplets, all at once) through most of ``p``."""
+def _best_plane(p: np.ndarray, tol: float, rng: np.random.Generator, square_to: Sequence[Plane] = ()) -> Plane | None:
+    """The plane (RANSAC over random point triplets, all at once) through most of ``p``; with
+    ``square_to``, the best of those at right angles (90 +- 20 degrees) to each of those planes."""
     tri = p[rng.integers(0, p.shape[0], (PLANE_TRIES, 3))]
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     norm = np.linalg.norm(n, axis=1)
@@ -203,6 +207,11 @@ def _best_plane(p: np.ndarray, tol: float, rng: np.random.Generator) -> Plane | 
     if not ok.any():
         return None
     n, tri = n[ok] / norm[ok, None], tri[ok]
+    if square_to:
+        sq = np.all(np.abs(n @ np.array([f[1] for f in square_to]).T) <= SQUARE_COS, axis=1)
+        if not sq.any():
+            return None
+        n, tri = n[sq], tri[sq]
     sub = p[:: max(1, p.shape[0] // 400)]  # the planes are scored on a few hundred points
     d = np.abs((sub[None, :, :] - tri[:, None, 0, :]) @ n[:, :, None])[..., 0]  # (tries, M)
     best = int(np.argmax((d < tol).sum(axis=1)))
@@ -219,13 +228,15 @@ def _box_tol(z_m: float) -> float:
     return max(2.5 * depth_sigma_m(z_m), 0.005)
 
 
-def box_planes(p: np.ndarray, z_m: float, most: int = 2, square: bool = False) -> list[Plane] | None:
-    """The planes (at most ``most``) that hold nearly all of ``p`` (within the sensor's noise): the
-    faces of a box seen at a corner; None when they do not (a fist or a palm is curved: each plane
-    holds a band of it), or where the sensor's noise is too large (``BOX_MAX_TOL_M``) for a plane fit
-    to see a fist's curvature. ``square``: a plane not at right angles (90 +- 20 degrees) to those
-    found before it is no face of the same box and ends the search (a torso or a skin-coloured shirt
-    can be held by a few planes too, but not by faces at right angles)."""
+def box_planes(p: np.ndarray, z_m: float, most: int = 2, square: bool = False,
+               share: float = PLANES_SHARE) -> list[Plane] | None:
+    """The planes (at most ``most``) that hold at least ``share`` of ``p`` (nearly all unless told),
+    within the sensor's noise: the faces of a box seen at a corner; None when they do not (a fist or
+    a palm is curved: each plane holds a band of it), or where the sensor's noise is too large
+    (``BOX_MAX_TOL_M``) for a plane fit to see a fist's curvature. ``square``: each plane after the
+    first is the best one at right angles (90 +- 20 degrees) to those found, and the search ends
+    where there is none (a torso or a skin-coloured shirt can be held by a few planes too, but not
+    by faces at right angles)."""
     tol = _box_tol(z_m)
     if p.shape[0] < 30 or tol > BOX_MAX_TOL_M:
         return None
@@ -236,15 +247,17 @@ def box_planes(p: np.ndarray, z_m: float, most: int = 2, square: bool = False) -
     for _ in range(most):
         if rest.shape[0] < 3 or held >= PLANES_SHARE * q.shape[0]:
             break
-        plane = _best_plane(rest, tol, rng)
-        if square and plane is not None and any(abs(float(plane[1] @ f[1])) > SQUARE_COS for f in planes):
-            break  # not at right angles to the faces found: no face of the same box
+        # Each further face at right angles to those found (a box's faces are): the best such plane,
+        # not the best plane, which may be a patch of something else the region holds.
+        plane = _best_plane(rest, tol, rng, planes if square else ())
+        if square and plane is None:
+            break  # nothing at right angles to the faces found: no further face of the same box
         on = _on(rest, plane, tol)
         held += int(on.sum())
         rest = rest[~on]
         if plane is not None:
             planes.append(plane)
-    return planes if held >= PLANES_SHARE * q.shape[0] else None
+    return planes if held >= share * q.shape[0] else None
 
 
 def is_box(p: np.ndarray, z_m: float) -> bool:
@@ -805,7 +818,7 @@ def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: n
             hyp.detail = "split from a larger region at the skeleton's hand"
         whole = pts[cl.labels == label] if label >= 0 and hyp.reason is None else None
         # Judged, as flatness is, only on a region wider than a palm (a fist is never three planes' worth).
-        planes = (box_planes(whole, hyp.surface_z, BOX_FACES, square=True)
+        planes = (box_planes(whole, hyp.surface_z, BOX_FACES, square=True, share=BOX_REGION_SHARE)
                   if whole is not None and principal(whole)[0][1] >= FLAT_MIN_WIDTH_M else None)
         if planes is not None and on_planes(pts[sel], planes, hyp.surface_z) >= PLANES_SHARE:
             # The region is a box and the piece lies on its faces: a hand hidden behind the box, where

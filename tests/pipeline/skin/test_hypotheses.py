@@ -537,6 +537,30 @@ def test_a_hand_hidden_behind_a_box_is_not_the_box_where_the_skeleton_puts_it() 
     assert split.reason == "flat" and "box" in (split.detail or "")
 
 
+def test_a_box_joined_by_the_forearm_that_reaches_over_it_is_still_a_box() -> None:
+    # Suite seed 4, episode 1 again, the hand resting behind the box: the forearm reaching over its far
+    # edge joins the box in one skin region (a third of it), so no set of faces holds nearly all of
+    # the region, and a plane across box and arm came before the third face. Faces at right angles
+    # that hold most of the region make it a box, and the piece at the joint lies on them.
+    rng = np.random.default_rng(5)
+    box = _box_from_above(rng)
+    n = 1400
+    a0, a1 = np.array([0.0, 0.08, 1.47]), np.array([-0.05, -0.12, 1.40])  # from the far top edge, up and out
+    t, ang = rng.uniform(0, 1, n), rng.uniform(-np.pi / 2, np.pi / 2, n)
+    ax = (a1 - a0) / np.linalg.norm(a1 - a0)
+    e1 = np.cross(ax, [0.0, 0.0, 1.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(ax, e1)
+    e2 = -e2 if e2[2] > 0 else e2  # the half of the forearm that faces the camera
+    arm = a0 + t[:, None] * (a1 - a0) + 0.04 * (np.cos(ang)[:, None] * e2 + np.sin(ang)[:, None] * e1)
+    pts = np.concatenate([box, (arm + rng.normal(0, 0.002, arm.shape)).astype(np.float32)])
+    u, v = _project(pts)
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    assert cl.count == 1
+    [split] = skeleton_splits([], pts, u, v, cl, [np.array([0.0, 0.2, 1.36])], (480, 640), CFG, 0.0)
+    assert split.reason == "flat" and "box" in (split.detail or "")
+
+
 def test_a_hand_on_a_box_is_still_split_off_where_the_skeleton_puts_it() -> None:
     # The same box with a fist resting on the middle of its top, one skin region: the fist stands
     # off the box's faces, so the piece at the joint is no box face.
