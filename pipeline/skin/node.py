@@ -50,8 +50,9 @@ UPPER_BODY = np.array([J[n] for n in ("head", "neck", "torso", "left_shoulder", 
                                       "right_elbow", "left_hand", "right_hand", "left_hip", "right_hip")])
 FACE_BOX_GROW = 0.15
 # Too small, cut by the image border (or the depth band) where the followed hand is predicted (within
-# the bare gate): the followed hand going out of view. It stays the followed hand while any of it
-# shows, instead of leaving its place in the gate (grown by the miss) to the other hand beside it.
+# the bare gate), where no other candidate is: the followed hand going out of view. It stays the
+# followed hand while any of it shows, instead of leaving its place in the gate (grown by the miss)
+# to the other hand beside it.
 LEAVING_DETAIL = "cut by the border where the followed hand is: what still shows of it"
 ON_HAND_M = 0.15  # a candidate this near a healthy skeleton's hand joint is that hand
 NEARER_HINT_M = 0.05
@@ -473,9 +474,11 @@ class SkinNode:
         whole = self._whole_len
         known = (whole[1] if whole is not None and pred is not None and whole[0] == self.identity.followed_id
                  else None)
+        leaving: list[tuple[Hypothesis, str | None]] = []
         for hyp in hyps:
             if (hyp.reason == "too small" and hyp.cut and pred is not None and self.identity.followed_id is not None
                     and float(np.linalg.norm(hyp.position - pred[0])) <= cfg.hand.gate_m):
+                leaving.append((hyp, hyp.detail))
                 hyp.reason, hyp.detail = None, LEAVING_DETAIL
             if hyp.reason not in (None, "too big"):
                 continue
@@ -521,6 +524,14 @@ class SkinNode:
                     hyp.reason = "on the forearm"
                     hyp.detail = f"{100 * along:.0f} % of the way from elbow to hand joint: behind the wrist"
                     continue
+        # What still shows of a hand going out of view stands for it only where no other candidate does
+        # (a fist at the border with its fingers cut off beside it is the fist).
+        if leaving and pred is not None and any(
+                h.reason is None and h.detail != LEAVING_DETAIL
+                and float(np.linalg.norm(h.position - pred[0])) <= cfg.hand.gate_m for h in hyps):
+            for h, detail in leaving:
+                if h.reason is None:
+                    h.reason, h.detail = "too small", detail
 
     @staticmethod
     def _candidates(cfg: Config, hyps: list[Hypothesis], chosen: Hypothesis | None,

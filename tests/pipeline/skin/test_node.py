@@ -171,3 +171,13 @@ def test_a_followed_hand_going_out_over_the_border_is_not_swapped_for_the_other_
     assert s.visible[45:60].all()  # the followed hand still shows (a few dozen pixels and more)
     assert not (np.asarray(s.landed) == HAND).any()  # never on the other hand
     assert np.nanmax(np.asarray(s.err_cm)[:50]) < 6.0  # and on this one while it is followed
+
+
+def test_what_the_border_cuts_beside_the_followed_fist_does_not_replace_it() -> None:
+    # Suite seed 1, episode 23: a fist at the image border with a cut-off sliver beside it. The
+    # sliver stands for the followed hand only when nothing else does: the fist stays followed.
+    from pipeline.suite import run_episode
+
+    s = run_episode(1, 23, 38, Config().model_dump(mode="json"))
+    err = np.asarray(s.err_cm)[28:38]
+    assert np.isfinite(err).all() and float(err.max()) < 3.0
