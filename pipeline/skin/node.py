@@ -526,8 +526,9 @@ class SkinNode:
                     continue
         # What still shows of a hand going out of view stands for it only where no other candidate does
         # (a fist at the border with its fingers cut off beside it is the fist).
-        if leaving and pred is not None and any(
-                h.reason is None and h.detail != LEAVING_DETAIL
+        promoted = {id(h) for h, _ in leaving}
+        if pred is not None and promoted and any(
+                h.reason is None and id(h) not in promoted
                 and float(np.linalg.norm(h.position - pred[0])) <= cfg.hand.gate_m for h in hyps):
             for h, detail in leaving:
                 if h.reason is None:
