@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.skin.adaptive import percentiles
+from pipeline.skin.adaptive import percentiles, percentiles_u8
 
 
 def test_percentiles_are_numpys_to_the_bit() -> None:
@@ -47,3 +47,12 @@ def test_the_face_seeds_the_ranges_also_when_no_skin_is_found_at_all() -> None:
         on_a_hand.append(res.object_m is not None and hands.size > 0 and
                          float(np.linalg.norm(hands - np.asarray(res.object_m), axis=1).min()) < 0.10)
     assert np.mean(on_a_hand) >= 0.8
+
+
+def test_byte_percentiles_are_numpys_to_the_bit() -> None:
+    rng = np.random.default_rng(1)
+    for n in (1, 2, 20, 21, 700, 3001):
+        x = rng.integers(0, 256, size=(n, 3)).astype(np.uint8)
+        x[: n // 3, 1] = 255  # ties and the top value
+        for ps in ((3.0, 97.0), (15.0, 85.0), (0.0, 100.0), (50.0,)):
+            assert np.array_equal(percentiles_u8(x, ps), np.percentile(x.astype(np.float64), ps, axis=0))
