@@ -39,7 +39,7 @@ def load(path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def ycrcb(rgb: np.ndarray) -> np.ndarray:
-    return cv2.cvtColor(rgb.reshape(-1, 1, 3), cv2.COLOR_RGB2YCrCb).reshape(-1, 3)
+    return cv2.cvtColor(rgb.reshape(1, -1, 3), cv2.COLOR_RGB2YCrCb).reshape(-1, 3)
 
 
 def histogram(px: np.ndarray) -> np.ndarray:

@@ -119,7 +119,7 @@ class ThresholdTuner:
                 lo8, hi8 = np.ceil(g_lo), np.floor(g_hi)
                 if (lo8 > 255).any() or (hi8 < 0).any() or (lo8 > hi8).any():
                     continue
-                inside = cv2.inRange(np.ascontiguousarray(raw).reshape(-1, 1, n_ch), lo8.clip(0, 255),
+                inside = cv2.inRange(np.ascontiguousarray(raw).reshape(1, -1, n_ch), lo8.clip(0, 255),
                                      hi8.clip(0, 255)).reshape(-1) > 0
                 sel = raw[inside]
                 if sel.shape[0] < MIN_PIXELS:

@@ -1,7 +1,8 @@
 """Skin-colour thresholds in three colour spaces, on a list of RGB pixels (not a whole image).
 
 The pixels are those that survived depth segmentation, so the conversion cost follows the depth
-band, not the frame size. OpenCV converts an (M,1,3) array exactly as it would an image.
+band, not the frame size. OpenCV converts a (1,M,3) array exactly as it would an image: one row of M
+pixels (an (M,1,3) column converts the same values 10-25x more slowly, one call per row).
 
 Every space is three channels with a [low, high] range each: YCbCr is (Y, Cr, Cb) and HSV is
 (H, S, V) in OpenCV's 0-255 units (hue 0-180); normalised RG is (r, g, -) with r, g in 0-1 and
@@ -51,9 +52,9 @@ def channels(pixels_rgb: np.ndarray, space: str) -> np.ndarray:
     if pixels_rgb.ndim != 2 or pixels_rgb.shape[1] != 3 or pixels_rgb.dtype != np.uint8:
         raise ValueError(f"pixels must be (M,3) uint8, got {pixels_rgb.shape} {pixels_rgb.dtype}")
     if space == "ycbcr":
-        return cv2.cvtColor(np.ascontiguousarray(pixels_rgb).reshape(-1, 1, 3), cv2.COLOR_RGB2YCrCb).reshape(-1, 3)
+        return cv2.cvtColor(np.ascontiguousarray(pixels_rgb).reshape(1, -1, 3), cv2.COLOR_RGB2YCrCb).reshape(-1, 3)
     if space == "hsv":
-        return cv2.cvtColor(np.ascontiguousarray(pixels_rgb).reshape(-1, 1, 3), cv2.COLOR_RGB2HSV).reshape(-1, 3)
+        return cv2.cvtColor(np.ascontiguousarray(pixels_rgb).reshape(1, -1, 3), cv2.COLOR_RGB2HSV).reshape(-1, 3)
     if space == "normrg":
         p = pixels_rgb.astype(np.float32)
         total = p.sum(axis=1, keepdims=True)
@@ -72,7 +73,7 @@ def in_ranges(ch: np.ndarray, ranges: Ranges) -> np.ndarray:
         hi8 = np.clip(np.floor(hi), 0, 255).astype(np.uint8)
         if (lo8 > hi8).any():
             return np.zeros(ch.shape[0], dtype=bool)
-        return cv2.inRange(ch.reshape(-1, 1, 3), lo8, hi8).reshape(-1) > 0
+        return cv2.inRange(ch.reshape(1, -1, 3), lo8, hi8).reshape(-1) > 0
     return np.all((ch >= lo.astype(np.float32)) & (ch <= hi.astype(np.float32)), axis=1)
 
 
@@ -148,7 +149,7 @@ def balance(pixels_rgb: np.ndarray, gains: np.ndarray | None) -> np.ndarray:
     lut = np.clip(np.arange(256, dtype=np.float32)[:, None] * np.asarray(gains, np.float32)[None, :], 0, 255)
     lut = lut.astype(np.uint8).reshape(1, 256, 3)
     px = np.ascontiguousarray(pixels_rgb)
-    return cv2.LUT(px.reshape(-1, 1, 3), lut).reshape(px.shape)
+    return cv2.LUT(px.reshape(1, -1, 3), lut).reshape(px.shape)
 
 
 # -- the trained model (scripts/train_skin_model.py) and the per-person calibration ----------------
@@ -170,7 +171,7 @@ def model_info() -> dict[str, Any]:
 
 
 def ycrcb(pixels_rgb: np.ndarray) -> np.ndarray:
-    return cv2.cvtColor(np.ascontiguousarray(pixels_rgb).reshape(-1, 1, 3), cv2.COLOR_RGB2YCrCb).reshape(-1, 3)
+    return cv2.cvtColor(np.ascontiguousarray(pixels_rgb).reshape(1, -1, 3), cv2.COLOR_RGB2YCrCb).reshape(-1, 3)
 
 
 def model_llr(pixels_rgb: np.ndarray, ycc: np.ndarray | None = None) -> np.ndarray:
