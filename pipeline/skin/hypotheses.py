@@ -343,12 +343,13 @@ class BandGrid:
         u0, v0, u1, v1 = roi if roi is not None else (0, 0, shape[1], shape[0])
         ou, ov = u0 // stride, v0 // stride
         gh, gw = (v1 - 1) // stride - ov + 1 + 2 * c, (u1 - 1) // stride - ou + 1 + 2 * c
-        bu, bv = band_u // stride + (c - ou), band_v // stride + (c - ov)
+        # Flat cell indices (each band pixel has its own cell): cheaper than indexing on two axes.
+        cell = (band_v // stride + (c - ov)) * gw + (band_u // stride + (c - ou))
         other = np.zeros((gh, gw), dtype=np.float32)
         ns = ~band_skin
-        other[bv[ns], bu[ns]] = band_z[ns]
+        other.ravel()[cell[ns]] = band_z[ns]
         near = np.full((gh, gw), np.inf, dtype=np.float32)
-        near[bv, bu] = band_z
+        near.ravel()[cell] = band_z
         return BandGrid(other, near, stride, ou, ov)
 
 
@@ -372,8 +373,9 @@ def skin_cover(u: np.ndarray, v: np.ndarray, z: np.ndarray, band_u: np.ndarray, 
 def _surface(other: np.ndarray) -> np.ndarray:
     """``other`` (non-skin depth per grid cell, 0: none) keeping only the cells that are part of a
     surface: ``SURFACE_MIN`` of their 8 neighbours are non-skin within ``ATTACH_DEPTH_M`` of them."""
-    p = np.pad(other, 1)
     h, w = other.shape
+    p = np.zeros((h + 2, w + 2), dtype=other.dtype)  # np.pad(other, 1), without its generic set-up
+    p[1:-1, 1:-1] = other
     support = np.zeros(other.shape, dtype=np.uint8)
     for dv in (-1, 0, 1):
         for du in (-1, 0, 1):
@@ -381,6 +383,19 @@ def _surface(other: np.ndarray) -> np.ndarray:
                 n = p[1 + dv:1 + dv + h, 1 + du:1 + du + w]
                 support += (n > 0) & (np.abs(n - other) < ATTACH_DEPTH_M)
     return np.where((other > 0) & (support >= SURFACE_MIN), other, 0.0).astype(np.float32)
+
+
+_OFFSETS_DUV: dict[int, np.ndarray] = {}
+
+
+def _offsets(c: int, width: int) -> np.ndarray:
+    """Flat offsets, in a window ``width`` cells wide, of the neighbours within ``c`` cells (the
+    centre left out); their (du, dv) in ``_OFFSETS_DUV[c]``."""
+    if c not in _OFFSETS_DUV:
+        _OFFSETS_DUV[c] = np.array([(du, dv) for dv in range(-c, c + 1) for du in range(-c, c + 1) if du or dv],
+                                   dtype=np.float32)
+    duv = _OFFSETS_DUV[c].astype(np.intp)
+    return duv[:, 1] * width + duv[:, 0]
 
 
 def attached_points(u: np.ndarray, v: np.ndarray, z: np.ndarray,
@@ -411,17 +426,13 @@ def attached_points(u: np.ndarray, v: np.ndarray, z: np.ndarray,
     outline = cv2.erode(closed, np.ones((2 * c + 1, 2 * c + 1), np.uint8))[gv, gu] == 0
     k = np.flatnonzero(outline)
     ku, kv, kz = gu[k], gv[k], z[k]
-    k_same = np.zeros(k.size, dtype=bool)
-    k_hidden = np.zeros(k.size, dtype=bool)
-    k_off = np.zeros((k.size, 2), np.float32)
-    for dv in range(-c, c + 1):
-        for du in range(-c, c + 1):
-            if du or dv:
-                n = other[kv + dv, ku + du]
-                hit = (n > 0) & (np.abs(n - kz) < ATTACH_DEPTH_M)
-                k_same |= hit
-                k_off[hit] += (du, dv)
-                k_hidden |= near[kv + dv, ku + du] < kz - OCCLUDER_M
+    # Every neighbour offset at once: (outline points, offsets) gathers on the flat window.
+    cells = (kv * other.shape[1] + ku)[:, None] + _offsets(c, other.shape[1])[None, :]
+    n = other.ravel()[cells]
+    hit = (n > 0) & (np.abs(n - kz[:, None]) < ATTACH_DEPTH_M)
+    k_same = hit.any(axis=1)
+    k_off = hit.astype(np.float32) @ _OFFSETS_DUV[c]  # sums of small integers: exact in float32
+    k_hidden = (near.ravel()[cells] < (kz - OCCLUDER_M)[:, None]).any(axis=1)
     same = np.zeros(u.shape, dtype=bool)
     hidden = np.zeros(u.shape, dtype=bool)
     off = np.zeros((u.size, 2), np.float32)
