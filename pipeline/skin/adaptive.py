@@ -11,6 +11,7 @@ background.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import cv2
@@ -62,17 +63,18 @@ def percentiles_u8(x: np.ndarray, ps: tuple[float, ...]) -> np.ndarray:
     pixels: a third of the cost of partitioning them as interleaved float64)."""
     picks = _picks(x.shape[0], ps)
     kth = sorted({k for k, _ in picks} | {k + 1 for k, g in picks if g > 0})
-    part = np.partition(np.ascontiguousarray(x.T), kth, axis=1)
-    col = {k: part[:, k].astype(np.float64) for k in kth}
+    xt = np.ascontiguousarray(x.T)
+    part = np.sort(xt, axis=1) if x.shape[0] <= 256 else np.partition(xt, kth, axis=1)  # sort: less set-up
+    col = dict(zip(kth, part[:, kth].T.tolist(), strict=True))  # per order statistic, its value in each channel
     out = []
     for k, g in picks:
         if g == 0.0:
             out.append(col[k])
             continue
-        a, b = col[k], col[k + 1]
-        d = b - a
-        out.append(b - d * (1 - g) if g >= 0.5 else a + d * g)  # numpy's _lerp, both branches
-    return np.stack(out)
+        # numpy's _lerp, both branches, in Python floats (IEEE doubles: the same numbers)
+        out.append([(b - (b - a) * (1 - g)) if g >= 0.5 else (a + (b - a) * g)
+                    for a, b in zip(col[k], col[k + 1], strict=True)])
+    return np.array(out, dtype=np.float64)
 
 
 class ThresholdTuner:
@@ -80,7 +82,7 @@ class ThresholdTuner:
 
     def __init__(self) -> None:
         self._ranges: dict[str, Ranges] = {}
-        self._limits: dict[str, Ranges] = {}  # the hard limits, with the ranges they bound
+        self._limits: dict[str, tuple[list[float], list[float]]] = {}  # the hard limits (lo, hi) per channel
         self._key: Any = None
         self.hand_updates = 0  # updates learnt from the followed hand (a face only seeds until then)
 
@@ -89,7 +91,8 @@ class ThresholdTuner:
         if key != self._key:  # the operator changed thresholds: start again from them
             self._key = key
             self._ranges = {sp: config_ranges(sp, cfg) for sp in spaces_of(cfg)}
-            self._limits = {sp: config_ranges(sp, getattr(cfg.adaptive.limits, sp)) for sp in spaces_of(cfg)}
+            self._limits = {sp: tuple(r.tolist() for r in config_ranges(sp, getattr(cfg.adaptive.limits, sp)))
+                            for sp in spaces_of(cfg)}
             self.hand_updates = 0
 
     def ranges(self, cfg: SkinConfig) -> dict[str, Ranges] | None:
@@ -113,33 +116,38 @@ class ThresholdTuner:
             lo, hi = self._ranges[sp]
             lim_lo, lim_hi = self._limits[sp]
             gate = ad.gate * fs * gate_scale
-            g_lo, g_hi = lo[:n_ch] - gate, hi[:n_ch] + gate
+            # Three channels: the arithmetic in Python floats (IEEE doubles, as numpy's float64, the
+            # same numbers to the bit) costs a tenth of a dozen numpy calls on 3-vectors.
+            lo_l, hi_l = lo.tolist(), hi.tolist()
+            g_lo = [x - gate for x in lo_l[:n_ch]]
+            g_hi = [x + gate for x in hi_l[:n_ch]]
             if raw.dtype == np.uint8:
                 # Byte channels: x >= a exactly when x >= ceil(a), x <= b when x <= floor(b).
-                lo8, hi8 = np.ceil(g_lo), np.floor(g_hi)
-                if (lo8 > 255).any() or (hi8 < 0).any() or (lo8 > hi8).any():
+                lo8, hi8 = [math.ceil(x) for x in g_lo], [math.floor(x) for x in g_hi]
+                if any(a8 > 255 or b8 < 0 or a8 > b8 for a8, b8 in zip(lo8, hi8, strict=True)):
                     continue
-                inside = cv2.inRange(np.ascontiguousarray(raw).reshape(1, -1, n_ch), lo8.clip(0, 255),
-                                     hi8.clip(0, 255)).reshape(-1) > 0
+                inside = cv2.inRange(np.ascontiguousarray(raw).reshape(1, -1, n_ch),
+                                     np.array([max(x, 0) for x in lo8], np.float64),
+                                     np.array([min(x, 255) for x in hi8], np.float64)).reshape(-1) > 0
                 sel = raw[inside]
                 if sel.shape[0] < MIN_PIXELS:
                     continue
-                t_lo, t_hi = percentiles_u8(sel, pcts)
+                t_lo, t_hi = percentiles_u8(sel, pcts).tolist()
             else:
                 ch = raw.astype(np.float64)
-                ok = np.all((ch >= g_lo) & (ch <= g_hi), axis=1)
+                ok = np.all((ch >= np.array(g_lo)) & (ch <= np.array(g_hi)), axis=1)
                 if ok.sum() < MIN_PIXELS:
                     continue
-                t_lo, t_hi = percentiles(ch[ok], pcts)
-            t_lo, t_hi = t_lo - 0.02 * fs, t_hi + 0.02 * fs
-            half = np.maximum((t_hi - t_lo) / 2, ad.min_width * fs / 2)
-            mid = (t_lo + t_hi) / 2
-            new_lo, new_hi = lo.copy(), hi.copy()
-            new_lo[:n_ch] = (1 - ad.rate) * lo[:n_ch] + ad.rate * (mid - half)
-            new_hi[:n_ch] = (1 - ad.rate) * hi[:n_ch] + ad.rate * (mid + half)
-            new_lo[:n_ch] = np.clip(new_lo[:n_ch], lim_lo[:n_ch], lim_hi[:n_ch])
-            new_hi[:n_ch] = np.clip(new_hi[:n_ch], lim_lo[:n_ch], lim_hi[:n_ch])
-            self._ranges[sp] = (new_lo, np.maximum(new_hi, new_lo))
+                t_lo, t_hi = percentiles(ch[ok], pcts).tolist()
+            new_lo, new_hi = list(lo_l), list(hi_l)
+            for i in range(n_ch):
+                tl, th = t_lo[i] - 0.02 * fs, t_hi[i] + 0.02 * fs
+                half = max((th - tl) / 2, ad.min_width * fs / 2)
+                mid = (tl + th) / 2
+                # np.clip is minimum(maximum(x, low), high)
+                new_lo[i] = min(max((1 - ad.rate) * lo_l[i] + ad.rate * (mid - half), lim_lo[i]), lim_hi[i])
+                new_hi[i] = min(max((1 - ad.rate) * hi_l[i] + ad.rate * (mid + half), lim_lo[i]), lim_hi[i])
+            self._ranges[sp] = (np.array(new_lo), np.maximum(np.array(new_hi), np.array(new_lo)))
             moved = True
         if moved and source == "hand":
             self.hand_updates += 1
