@@ -2,9 +2,21 @@
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 import numpy as np
 
-__all__ = ["matrix_to_quat", "quat_to_matrix"]
+__all__ = ["dist", "matrix_to_quat", "quat_to_matrix"]
+
+
+def dist(a: Any, b: Any) -> float:
+    """``float(np.linalg.norm(a - b))`` for two points, the same number to the bit (norm is the
+    square root of the difference's dot product with itself, in its dtype), at half the cost of
+    norm's generic checks: the identity step and the evidence measure dozens of these a frame."""
+    d = np.subtract(a, b)
+    s = d.dot(d)
+    return math.sqrt(s) if d.dtype == np.float64 else float(np.sqrt(s))
 
 
 def quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:

@@ -25,6 +25,7 @@ import cv2
 import numpy as np
 
 from pipeline.config import HeadFinderConfig
+from pipeline.geometry import dist
 from pipeline.messages import Vec3
 
 SAME_HEAD_M = 0.25
@@ -132,8 +133,8 @@ class HeadTracks:
         for tr in self.tracks:
             if source == "shape" and tr.source != "shape":
                 continue
-            d = float(np.linalg.norm(tr.position_m - p))
-            if d < SAME_HEAD_M and (best is None or d < float(np.linalg.norm(best.position_m - p))):
+            d = dist(tr.position_m, p)
+            if d < SAME_HEAD_M and (best is None or d < dist(best.position_m, p)):
                 best = tr
         if best is None:
             best = HeadTrack(p, stamp_s, 1, source)
@@ -160,7 +161,7 @@ class HeadTracks:
             c = near.mean(axis=0).astype(np.float64)
             if tr.face_m is None:
                 tr.face_m = c
-            elif float(np.linalg.norm(c - tr.face_m)) < STILL_FACE_M:
+            elif dist(c, tr.face_m) < STILL_FACE_M:
                 tr.stamp_s = stamp_s
 
     def end_frame(self, stamp_s: float) -> None:

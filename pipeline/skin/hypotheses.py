@@ -49,6 +49,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from pipeline.config import HandConfig
+from pipeline.geometry import dist
 from pipeline.skin.clusters import Clusters
 
 MAX_TIPS = 4
@@ -796,10 +797,10 @@ def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: n
     out: list[Hypothesis] = []
     # How near the robot the body is (its nearer shoulder): a partly hidden hand must be nearer still.
     robot = None if robot_m is None else np.asarray(robot_m, dtype=np.float64)
-    body_m = np.inf if robot is None else min((float(np.linalg.norm(np.asarray(s) - robot)) for s in shoulders),
+    body_m = np.inf if robot is None else min((dist(np.asarray(s), robot) for s in shoulders),
                                               default=np.inf)
     for h in hands:
-        if any(hy.reason is None and float(np.linalg.norm(hy.position - h)) < 0.5 * cfg.length_m for hy in hyps):
+        if any(hy.reason is None and dist(hy.position, h) < 0.5 * cfg.length_m for hy in hyps):
             continue
         d = np.linalg.norm(pts - np.asarray(h, dtype=np.float32), axis=1)
         near = d < 0.5 * cfg.length_m
@@ -821,7 +822,7 @@ def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: n
             # what is cut off, not more arm.
             hyp.reason = None
             hyp.detail = "split from a larger region at the skeleton's hand"
-        elif hyp.reason == "too small" and robot is not None and float(np.linalg.norm(hyp.position - robot)) < body_m:
+        elif hyp.reason == "too small" and robot is not None and dist(hyp.position, robot) < body_m:
             # Less of it seen than of a whole hand, where the skeleton puts one: the rest is hidden
             # (behind a box, the robot's arm, the other hand); what is seen is that hand.
             hyp.reason, hyp.detail = None, "partly hidden: what is seen of a hand where the skeleton puts one"

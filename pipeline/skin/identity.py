@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.config import HandConfig
+from pipeline.geometry import dist
 from pipeline.skin.hypotheses import PATCHY_DETAIL, Hypothesis
 
 TENTATIVE_GATE_M = 0.15
@@ -87,7 +88,7 @@ class Denial:
         """Is ``h`` the thing this verdict was on, moved since: matched in the last ``FOLLOW_GAP_S``
         and within a tentative track's gate of where it was then?"""
         return (self.verdict == FOLLOWED_VERDICT and 0.0 < t - self.last_t <= FOLLOW_GAP_S
-                and float(np.linalg.norm(h.position - self.position_m)) <= TENTATIVE_GATE_M)
+                and dist(h.position, self.position_m) <= TENTATIVE_GATE_M)
 
     def seen(self, h: Hypothesis, t: float) -> None:
         self.bbox, self.z_m, self.last_t, self.position_m = h.bbox, h.surface_z, t, h.position.copy()
@@ -128,7 +129,7 @@ def _gate(prediction: tuple[np.ndarray, np.ndarray], cfg: HandConfig) -> float:
 
 def _agrees(h: Hypothesis, skeleton_hands: Sequence[np.ndarray]) -> bool:
     """Does a healthy skeleton hand agree with candidate ``h``?"""
-    return any(float(np.linalg.norm(s - h.position)) <= AGREE_M for s in skeleton_hands)
+    return any(dist(s, h.position) <= AGREE_M for s in skeleton_hands)
 
 
 def _two_hands(a: Hypothesis, b: Hypothesis, skeleton_hands: Sequence[np.ndarray]) -> bool:
@@ -218,7 +219,7 @@ class HandIdentity:
     def _moved_denied(self, t: float, others: Sequence[Hypothesis], out: set[int]) -> None:
         """Add to ``out`` the candidates (not the followed hand: its own identity comes first) that
         carry a verdict while moving: each verdict at most once, nearest first."""
-        pairs = sorted(((float(np.linalg.norm(h.position - d.position_m)), i, j)
+        pairs = sorted(((dist(h.position, d.position_m), i, j)
                         for i, h in enumerate(others) if id(h) not in out
                         for j, d in enumerate(self.denials) if d.follows(h, t)))
         used_h: set[int] = set()
@@ -262,7 +263,7 @@ class HandIdentity:
             # itself: not within a gate grown while the hand was unseen (the stub of an arm beside
             # the torso, after the hand went behind the back).
             # What a healthy skeleton said is no hand does not become the hand by drifting onto it.
-            dist_h = [(float(np.linalg.norm(h.position - pos)), h) for h in valid if id(h) not in cont_denied]
+            dist_h = [(dist(h.position, pos), h) for h in valid if id(h) not in cont_denied]
             inside = [(dd, h) for dd, h in dist_h if dd <= cfg.gate_m or (dd <= gate and not h.embedded)]
             if inside:
                 followed = min(inside, key=lambda x: x[0])[1]
@@ -287,11 +288,11 @@ class HandIdentity:
         if not skeleton_hands:  # a healthy skeleton judges afresh what it sees now
             self._moved_denied(t, others, denied)
         free = dict(self.tentative)
-        for h in sorted(others, key=lambda x: float(np.linalg.norm(x.position - robot_m))):
+        for h in sorted(others, key=lambda x: dist(x.position, robot_m)):
             best: Tentative | None = None
             best_d = TENTATIVE_GATE_M
             for tr in free.values():
-                dd = float(np.linalg.norm(tr.position_m - h.position))
+                dd = dist(tr.position_m, h.position)
                 if dd < best_d:
                     best, best_d = tr, dd
             if best is None:
@@ -316,18 +317,18 @@ class HandIdentity:
             if tr.hits <= 0 or t - tr.last_t > lost_after_s:
                 del self.tentative[tid]
 
-        def dist(h: Hypothesis) -> float:
-            return float(np.linalg.norm(h.position - robot_m))
+        def to_robot(h: Hypothesis) -> float:
+            return dist(h.position, robot_m)
 
         confirmed = [h for h in others if h.confirmed]
         if followed is not None:
             self.misses = 0
             # The other hand came nearer: not another part of the followed hand's own limb (the elbow
             # of its bare arm: the same skin region, within a forearm of it), which is seen.
-            nearer = [h for h in confirmed if dist(h) < dist(followed) - cfg.switch_margin_m
+            nearer = [h for h in confirmed if to_robot(h) < to_robot(followed) - cfg.switch_margin_m
                       and not self._same_limb(h, followed, skeleton_hands)]
             if nearer:
-                return self._take(t, min(nearer, key=dist), followed, cfg)
+                return self._take(t, min(nearer, key=to_robot), followed, cfg)
             return followed
         if prediction is not None:
             self.misses += 1
@@ -340,17 +341,17 @@ class HandIdentity:
                 # predicted (by the switch margin): the hand nearest the robot, missed for a frame
                 # (erased with the face beside it, hidden for a moment), is not given away to the
                 # one resting farther off; that one waits as many misses as any other.
-                limit = float(np.linalg.norm(prediction[0] - robot_m)) + cfg.switch_margin_m
-                pool = [h for h in confirmed if _agrees(h, skeleton_hands) and dist(h) <= limit]
+                limit = dist(prediction[0], robot_m) + cfg.switch_margin_m
+                pool = [h for h in confirmed if _agrees(h, skeleton_hands) and to_robot(h) <= limit]
             else:
                 # Not seen, but a healthy skeleton hand is still where it was predicted: hidden (the
                 # robot's arm, an object in front of it), perhaps not gone. The other hand waits its
                 # turn like one the skeleton does not vouch for, unless it is nearer the robot by the
                 # margin, as it would take over from a seen hand.
-                limit = float(np.linalg.norm(held - robot_m)) - cfg.switch_margin_m
-                pool = [h for h in confirmed if dist(h) < limit]
+                limit = dist(held, robot_m) - cfg.switch_margin_m
+                pool = [h for h in confirmed if to_robot(h) < limit]
             if pool:
-                return self._take(t, min(pool, key=dist), None, cfg)
+                return self._take(t, min(pool, key=to_robot), None, cfg)
         if prediction is None:
             ready = []
             for h in others:
@@ -365,7 +366,7 @@ class HandIdentity:
                                            and id(h) not in denied):
                     ready.append(h)
             if ready:
-                return self._take(t, min(ready, key=dist), None, cfg)
+                return self._take(t, min(ready, key=to_robot), None, cfg)
         return None
 
     @staticmethod
@@ -374,13 +375,13 @@ class HandIdentity:
         """The healthy skeleton hand within the followed track's gate (its prediction, plus three
         predicted standard deviations), if any: the followed hand is there, unseen by the skin."""
         pos, gate = prediction[0], _gate(prediction, cfg)
-        near = [s for s in skeleton_hands if float(np.linalg.norm(s - pos)) <= gate]
-        return min(near, key=lambda s: float(np.linalg.norm(s - pos))) if near else None
+        near = [s for s in skeleton_hands if dist(s, pos) <= gate]
+        return min(near, key=lambda s: dist(s, pos)) if near else None
 
     @staticmethod
     def _same_limb(h: Hypothesis, followed: Hypothesis, skeleton_hands: Sequence[np.ndarray]) -> bool:
         one = h.region == followed.region or h.region in followed.joined or followed.region in h.joined
-        if not one or float(np.linalg.norm(h.position - followed.position)) >= FOREARM_M:
+        if not one or dist(h.position, followed.position) >= FOREARM_M:
             return False
         # Two hands whose fingertips touch are one skin region (and a hand's fingers split from its
         # palm by a depth step are joined to it as a limb): where a healthy skeleton puts a hand on
@@ -390,8 +391,8 @@ class HandIdentity:
     def nearer_pending(self, t: float, followed_m: np.ndarray, robot_m: np.ndarray, cfg: HandConfig) -> bool:
         """Is a candidate seen lately nearer the robot than the followed hand, and not yet confirmed?
         Then it is worth searching the whole frame until it is (or it goes away)."""
-        limit = float(np.linalg.norm(followed_m - robot_m)) - cfg.switch_margin_m
-        return any(t - tr.last_t <= 0.3 and not tr.denied and float(np.linalg.norm(tr.position_m - robot_m)) < limit
+        limit = dist(followed_m, robot_m) - cfg.switch_margin_m
+        return any(t - tr.last_t <= 0.3 and not tr.denied and dist(tr.position_m, robot_m) < limit
                    for tr in self.tentative.values())
 
     def _take(self, t: float, h: Hypothesis, old: Hypothesis | None, cfg: HandConfig) -> Hypothesis:

@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 
 from pipeline.config import JOINT_NAMES, Config, SkinConfig
+from pipeline.geometry import dist
 from pipeline.messages import Candidate, Frame, Joints, SkinResult, Vec3, vec3
 from pipeline.select import FrozenJoints
 from pipeline.skin.adaptive import ThresholdTuner
@@ -96,10 +97,8 @@ class Arms:
         whose hand the tracker put on the elbow, anywhere within a forearm of that elbow."""
         best = np.inf
         for _, el, ha in self.chains:
-            if float(np.linalg.norm(ha - el)) < COLLAPSED_M:
-                d = max(float(np.linalg.norm(p - el)) - FOREARM_M, 0.0)
-            else:
-                d = float(np.linalg.norm(p - ha))
+            # a hand joint on the elbow: anywhere within a forearm of it
+            d = max(dist(p, el) - FOREARM_M, 0.0) if dist(ha, el) < COLLAPSED_M else dist(p, ha)
             best = min(best, d)
         return float(best)
 
@@ -115,7 +114,7 @@ class Arms:
         on one (within ``FOREARM_RADIUS_M`` of the segment, short of the hand by ``FOREARM_T``) and
         not near any hand joint; else None. A bare forearm whose hand is hidden (behind the back, in
         a pocket) is skin of a hand's size, but it lies behind the wrist."""
-        if any(float(np.linalg.norm(p - h)) < FOREARM_CLEAR_M for h in self.hands):
+        if any(dist(p, h) < FOREARM_CLEAR_M for h in self.hands):
             return None
         for _, el, ha in self.chains:
             axis = ha - el
@@ -123,7 +122,7 @@ class Arms:
             if n2 < COLLAPSED_M**2:
                 continue
             t = float((p - el) @ axis) / n2
-            off = float(np.linalg.norm(p - (el + t * axis)))
+            off = dist(p, el + t * axis)
             if 0.0 <= t < FOREARM_T and off < FOREARM_RADIUS_M:
                 return t
         return None
@@ -135,8 +134,8 @@ def _vouches(arms: Arms, hyps: list[Hypothesis], p: np.ndarray) -> bool:
     hand touching its own, 14 cm from it, are not what it vouches for."""
     live = [h.position for h in hyps if h.reason is None]
     for j in arms.hands:
-        d = float(np.linalg.norm(j - p))
-        if d <= ON_HAND_M and all(d <= float(np.linalg.norm(j - q)) for q in live):
+        d = dist(j, p)
+        if d <= ON_HAND_M and all(d <= dist(j, q) for q in live):
             return True
     return False
 
@@ -230,7 +229,7 @@ class SkinNode:
                 return None
             a = (np.asarray(sh), np.asarray(el), np.asarray(ha))
             chains.append(a)
-            if float(np.linalg.norm(a[2] - a[1])) >= COLLAPSED_M:
+            if dist(a[2], a[1]) >= COLLAPSED_M:
                 hands.append(a[2])
         return Arms(chains, hands)
 
@@ -241,11 +240,11 @@ class SkinNode:
         if joints is None or not _fresh(cfg, frame, joints):
             return False
         robot = np.asarray(cfg.robot.camera_position_m)
-        tracked = float(np.linalg.norm(predicted - robot))
+        tracked = dist(predicted, robot)
         for j in HANDS:
             h = joints.get(j)
             if h is not None and np.linalg.norm(np.asarray(h) - predicted) > cfg.track.roi_margin_m and (
-                    float(np.linalg.norm(np.asarray(h) - robot)) < tracked - NEARER_HINT_M):
+                    dist(np.asarray(h), robot) < tracked - NEARER_HINT_M):
                 return True
         return False
 
@@ -310,7 +309,7 @@ class SkinNode:
         if not tracks:
             return None
         robot = np.asarray(cfg.robot.camera_position_m)
-        p = min(tracks, key=lambda t: float(np.linalg.norm(t.position_m - robot))).position_m
+        p = min(tracks, key=lambda t: dist(t.position_m, robot)).position_m
         return p, float(p[2]), float(p[2])
 
     def _search(self, cfg: Config, frame: Frame, faces: FaceBoxes | None, joints: Joints | None,
@@ -442,7 +441,7 @@ class SkinNode:
         if pred is None:
             return False
         gate = cfg.hand.gate_m + 3.0 * float(np.sqrt(max(float(np.linalg.eigvalsh(pred[1]).max()), 0.0)))
-        return any(h.reason is None and float(np.linalg.norm(h.position - pred[0])) <= gate for h in s.hyps)
+        return any(h.reason is None and dist(h.position, pred[0]) <= gate for h in s.hyps)
 
     def _decide(self, cfg: Config, frame: Frame, s: _Search, arms: Arms | None,
                 pred: tuple[np.ndarray, np.ndarray] | None) -> _Search:
@@ -477,7 +476,7 @@ class SkinNode:
         leaving: list[tuple[Hypothesis, str | None]] = []
         for hyp in hyps:
             if (hyp.reason == "too small" and hyp.cut and pred is not None and self.identity.followed_id is not None
-                    and float(np.linalg.norm(hyp.position - pred[0])) <= cfg.hand.gate_m):
+                    and dist(hyp.position, pred[0]) <= cfg.hand.gate_m):
                 leaving.append((hyp, hyp.detail))
                 hyp.reason, hyp.detail = None, LEAVING_DETAIL
             if hyp.reason not in (None, "too big"):
@@ -487,11 +486,11 @@ class SkinNode:
             # partly out of the image, not more of an arm.
             if (known is not None and pred is not None and hyp.cut and hyp.reason == "too big"
                     and str(hyp.detail).startswith(CUT_LONG) and hyp.size[0] <= known + CUT_SAME_M
-                    and float(np.linalg.norm(hyp.position - pred[0])) <= cfg.hand.gate_m):
+                    and dist(hyp.position, pred[0]) <= cfg.hand.gate_m):
                 hyp.reason, hyp.detail = None, "cut by the border, no longer than the followed hand seen whole"
             # A candidate a healthy skeleton hand agrees with is that hand, whatever its shape.
             on_hand = arms is not None and bool(arms.near_hand(hyp.position[None, :], ON_HAND_M)[0])
-            near_head = any(float(np.linalg.norm(hyp.position - t.position_m)) < cfg.face.radius_m
+            near_head = any(dist(hyp.position, t.position_m) < cfg.face.radius_m
                             and not (on_hand and t.source == "shape") for t in heads)
             if near_head and cfg.face.remove_near_head:
                 hyp.reason, hyp.detail = "face", "at a known head"
@@ -529,7 +528,7 @@ class SkinNode:
         promoted = {id(h) for h, _ in leaving}
         if pred is not None and promoted and any(
                 h.reason is None and id(h) not in promoted
-                and float(np.linalg.norm(h.position - pred[0])) <= cfg.hand.gate_m for h in hyps):
+                and dist(h.position, pred[0]) <= cfg.hand.gate_m for h in hyps):
             for h, detail in leaving:
                 if h.reason is None:
                     h.reason, h.detail = "too small", detail
@@ -555,7 +554,7 @@ class SkinNode:
                 score *= 0.5
             out.append(Candidate(
                 position_m=vec3(hyp.position) or (0.0, 0.0, 0.0), points=int(hyp.idx.size), bbox_px=hyp.bbox,
-                distance_to_robot_m=float(np.linalg.norm(hyp.position - robot)),
+                distance_to_robot_m=dist(hyp.position, robot),
                 size_m=(float(hyp.size[0]), float(hyp.size[1]), float(hyp.size[2])), status=status,  # type: ignore[arg-type]
                 reason=reason, score=round(score, 3), track=hyp.track, extremity=hyp.extremity, detail=hyp.detail,
                 arm_distance_m=None if hyp.arm_distance_m is None else round(hyp.arm_distance_m, 3)))
@@ -642,7 +641,7 @@ class SkinNode:
         if behind is None:
             return
         head = behind[0]
-        vouched = any(float(np.linalg.norm(t.position_m - head)) < 0.1 for t in
+        vouched = any(dist(t.position_m, head) < 0.1 for t in
                       self.heads.current(frame.stamp_s, cfg.face.head_max_age_s))
         if vouched:
             u, v, z = s.cand
