@@ -315,7 +315,10 @@ class Renderer:
             np.clip(lambert, 0.0, 1.0, out=lambert)
             base = prim.colour if prim.texture is None else prim.texture(local, prim.colour)
             np.multiply(base, (0.55 + 0.45 * lambert)[:, None], out=colour[a:b])
-        out.rgb.reshape(-1, 3)[flat] = colour
+        # One channel at a time: a strided scatter of scalars is cheaper than one of 3-element rows.
+        rgb = out.rgb.reshape(-1, 3)
+        for k in range(3):
+            rgb[:, k][flat] = colour[:, k]
 
     def render(self, prims: list[Prim]) -> RenderResult:
         out = RenderResult(self._bg_z.copy(), self._bg_rgb.copy(), np.full(self._bg_z.shape, -1, np.int16))
