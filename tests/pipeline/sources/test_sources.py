@@ -6,6 +6,7 @@ import asyncio
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pipeline.config import Config, apply_patch
@@ -13,7 +14,7 @@ from pipeline.graph import build_graph
 from pipeline.recording import save_recording
 from pipeline.sources.camera import CameraSource, CameraUnavailable
 from pipeline.sources.replay import ReplaySource
-from pipeline.sources.synthetic import synth_recording
+from pipeline.sources.synthetic import SyntheticScene, SyntheticSource, synth_recording
 
 
 def test_replay_speed_scales_the_pace() -> None:
@@ -85,3 +86,32 @@ def test_a_read_in_flight_ends_when_the_synthetic_worker_closes() -> None:
     assert not t.is_alive(), "the read outlived the source by seconds"
     if errors:  # a frame may have come just in time; otherwise the wait ends with a clear error
         assert "closed" in str(errors[0])
+
+
+def test_worker_frames_are_the_scenes_own_through_the_ring() -> None:
+    """Frames rendered in the worker process come through the memory-mapped ring exactly as the
+    scene renders them in-process (more frames than the ring has slots, so slots are reused), stay
+    intact after the worker has written their slot again, and leave no file behind."""
+    import glob
+    import os
+    import tempfile
+
+    from pipeline.sources.worker import PREFETCH, SPARE_SLOTS
+
+    where = "/dev/shm" if os.path.isdir("/dev/shm") else tempfile.gettempdir()
+    before = set(glob.glob(os.path.join(where, "handtrack-render-*")))
+    scene = SyntheticScene("handover", "qvga", 0)
+    src = SyntheticSource("handover", "qvga", 0, process=True)
+    src.open()
+    try:
+        got = [src.read() for _ in range(3 * (PREFETCH + SPARE_SLOTS))]
+        time.sleep(0.5)  # the worker has rendered ahead into the slots of the first frames again
+        for i, f in enumerate(got):
+            want = scene.render(i)
+            assert f.seq == i
+            assert np.array_equal(f.rgb, want.rgb) and np.array_equal(f.depth_mm, want.depth_mm)
+            assert np.array_equal(f.skeleton_m, want.skeleton_m, equal_nan=True)
+            assert np.array_equal(f.hand_gt_m, want.hand_gt_m, equal_nan=True)
+    finally:
+        src.close()
+    assert set(glob.glob(os.path.join(where, "handtrack-render-*"))) <= before
