@@ -49,6 +49,7 @@ def _serve(args: tuple[Any, ...], out: Any, stop: Any, wall_clock: bool, ring: t
         os.unlink(path)
     fps = scene.fps
     parent = mp.parent_process()
+    written = 0
     # Wall clock (a world shared by several servers): frame i is the moment i / fps of Unix time,
     # rendered once that moment has come (a camera cannot deliver a frame before it is taken).
     i = math.floor(time.time() * fps) + 1 if wall_clock else 0
@@ -58,7 +59,10 @@ def _serve(args: tuple[Any, ...], out: Any, stop: Any, wall_clock: bool, ring: t
             if wait > 0:
                 time.sleep(wait)
         f = scene.render(i)
-        slot = i % slots
+        # Slots in the order written (frame numbers skip on the wall clock): the oldest one a frame
+        # can still be in (queued or being copied out) is ``slots - 1`` writes back.
+        slot = written % slots
+        written += 1
         ring_rgb[slot] = f.rgb
         ring_depth[slot] = f.depth_mm
         while not stop.is_set():
