@@ -37,6 +37,28 @@ def _ring(path: str, slots: int, h: int, w: int, mode: Literal["r+", "w+"]) -> t
     return mm[:rgb_bytes].reshape(slots, h, w, 3), mm[rgb_bytes:].view(np.uint16).reshape(slots, h, w)
 
 
+def _ring_file(size: int) -> str:
+    """A file of ``size`` bytes for the ring, its space reserved up front (a full tmpfs would
+    otherwise show as a SIGBUS on the first write to the mapping): in /dev/shm, else (no such
+    directory, or no room in it: a container's is often 64 MB) in the temporary directory."""
+    dirs = [d for d in ("/dev/shm",) if os.path.isdir(d) and os.access(d, os.W_OK)] + [tempfile.gettempdir()]
+    for i, d in enumerate(dirs):
+        fd, path = tempfile.mkstemp(prefix="handtrack-render-", suffix=".ring", dir=d)
+        try:
+            if hasattr(os, "posix_fallocate"):
+                os.posix_fallocate(fd, 0, size)
+            else:
+                os.ftruncate(fd, size)
+            return path
+        except OSError:
+            os.unlink(path)
+            if i == len(dirs) - 1:
+                raise
+        finally:
+            os.close(fd)
+    raise AssertionError("unreachable")
+
+
 def _serve(args: tuple[Any, ...], out: Any, stop: Any, wall_clock: bool, ring: tuple[str, int, int, int]) -> None:
     from pipeline.sources.scenes import SyntheticScene
 
@@ -90,10 +112,8 @@ class RenderWorker:
         # Every slot a frame can be in at once: queued (``depth``), being copied out, being written.
         _, w, h = intrinsics(args[1])
         slots = depth + SPARE_SLOTS
-        shm = "/dev/shm" if os.path.isdir("/dev/shm") and os.access("/dev/shm", os.W_OK) else None
-        fd, self._path = tempfile.mkstemp(prefix="handtrack-render-", suffix=".ring", dir=shm)
-        os.close(fd)
-        self._ring = _ring(self._path, slots, h, w, "w+")
+        self._path = _ring_file(slots * h * w * 5)
+        self._ring = _ring(self._path, slots, h, w, "r+")
         self._proc = ctx.Process(target=_serve, args=(args, self._queue, self._stop, wall_clock,
                                                       (self._path, slots, h, w)), daemon=True, name="handtrack-render")
         self._proc.start()

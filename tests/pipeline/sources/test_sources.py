@@ -115,3 +115,39 @@ def test_worker_frames_are_the_scenes_own_through_the_ring() -> None:
     finally:
         src.close()
     assert set(glob.glob(os.path.join(where, "handtrack-render-*"))) <= before
+
+
+def test_ring_file_falls_back_when_shared_memory_is_full(monkeypatch: pytest.MonkeyPatch) -> None:
+    """No room in /dev/shm (a container's is often 64 MB): the ring goes to the temporary directory,
+    its space reserved; no room anywhere is a clear OSError, nothing left behind."""
+    import errno
+    import os
+    import tempfile
+
+    from pipeline.sources import worker
+
+    real = os.posix_fallocate
+    seen: list[str] = []
+
+    def full_shm(fd: int, offset: int, size: int) -> None:
+        path = os.readlink(f"/proc/self/fd/{fd}")
+        seen.append(path)
+        if path.startswith("/dev/shm/"):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real(fd, offset, size)
+
+    monkeypatch.setattr(os, "posix_fallocate", full_shm)
+    path = worker._ring_file(1 << 20)
+    try:
+        assert path.startswith(tempfile.gettempdir()) and os.path.getsize(path) == 1 << 20
+    finally:
+        os.unlink(path)
+
+    def full(fd: int, offset: int, size: int) -> None:
+        seen.append(os.readlink(f"/proc/self/fd/{fd}"))
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "posix_fallocate", full)
+    with pytest.raises(OSError, match="No space"):
+        worker._ring_file(1 << 20)
+    assert not any(os.path.exists(p) for p in seen)
