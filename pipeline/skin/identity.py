@@ -122,7 +122,7 @@ class Limb:
         return inter > 0 and inter >= LIMB_INSIDE * _area_px(h.bbox)
 
 
-def _gate(prediction: tuple[np.ndarray, np.ndarray], cfg: HandConfig) -> float:
+def track_gate(prediction: tuple[np.ndarray, np.ndarray], cfg: HandConfig) -> float:
     """The followed track's gate: ``hand.gate_m`` plus three predicted standard deviations."""
     return cfg.gate_m + 3.0 * float(np.sqrt(max(float(np.linalg.eigvalsh(prediction[1]).max()), 0.0)))
 
@@ -258,7 +258,7 @@ class HandIdentity:
             self.followed_id = None
         elif valid:
             pos = prediction[0]
-            gate = _gate(prediction, cfg)
+            gate = track_gate(prediction, cfg)
             # An embedded candidate (weaker evidence) continues the track only near the prediction
             # itself: not within a gate grown while the hand was unseen (the stub of an arm beside
             # the torso, after the hand went behind the back).
@@ -374,7 +374,7 @@ class HandIdentity:
               cfg: HandConfig) -> np.ndarray | None:
         """The healthy skeleton hand within the followed track's gate (its prediction, plus three
         predicted standard deviations), if any: the followed hand is there, unseen by the skin."""
-        pos, gate = prediction[0], _gate(prediction, cfg)
+        pos, gate = prediction[0], track_gate(prediction, cfg)
         near = [s for s in skeleton_hands if dist(s, pos) <= gate]
         return min(near, key=lambda s: dist(s, pos)) if near else None
 

@@ -36,7 +36,7 @@ from pipeline.skin.hypotheses import (
     skeleton_splits,
     skin_cover,
 )
-from pipeline.skin.identity import HandIdentity
+from pipeline.skin.identity import HandIdentity, track_gate
 from pipeline.skin.track import HandTrack, search_region
 
 J = {n: i for i, n in enumerate(JOINT_NAMES)}
@@ -243,7 +243,7 @@ class SkinNode:
         tracked = dist(predicted, robot)
         for j in HANDS:
             h = joints.get(j)
-            if h is not None and np.linalg.norm(np.asarray(h) - predicted) > cfg.track.roi_margin_m and (
+            if h is not None and dist(np.asarray(h), predicted) > cfg.track.roi_margin_m and (
                     dist(np.asarray(h), robot) < tracked - NEARER_HINT_M):
                 return True
         return False
@@ -440,7 +440,7 @@ class SkinNode:
         """Did this search see a candidate where the followed hand is predicted?"""
         if pred is None:
             return False
-        gate = cfg.hand.gate_m + 3.0 * float(np.sqrt(max(float(np.linalg.eigvalsh(pred[1]).max()), 0.0)))
+        gate = track_gate(pred, cfg.hand)
         return any(h.reason is None and dist(h.position, pred[0]) <= gate for h in s.hyps)
 
     def _decide(self, cfg: Config, frame: Frame, s: _Search, arms: Arms | None,

@@ -19,7 +19,7 @@ import os
 import queue
 import tempfile
 import time
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
@@ -30,10 +30,15 @@ PREFETCH = 2
 SPARE_SLOTS = 2
 
 
-def _ring(path: str, slots: int, h: int, w: int, mode: Literal["r+", "w+"]) -> tuple[np.ndarray, np.ndarray]:
+def _ring_bytes(slots: int, h: int, w: int) -> int:
+    """The ring file's size: per slot, the colour (3 bytes a pixel), then the depth (2 bytes)."""
+    return slots * h * w * (3 + 2)
+
+
+def _ring(path: str, slots: int, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
     """The ring's (slots, h, w, 3) uint8 colour and (slots, h, w) uint16 depth views of the file."""
     rgb_bytes = slots * h * w * 3
-    mm = np.memmap(path, dtype=np.uint8, mode=mode, shape=(rgb_bytes + slots * h * w * 2,))
+    mm = np.memmap(path, dtype=np.uint8, mode="r+", shape=(_ring_bytes(slots, h, w),))
     return mm[:rgb_bytes].reshape(slots, h, w, 3), mm[rgb_bytes:].view(np.uint16).reshape(slots, h, w)
 
 
@@ -64,7 +69,7 @@ def _serve(args: tuple[Any, ...], out: Any, stop: Any, wall_clock: bool, ring: t
 
     scene = SyntheticScene(*args)
     path, slots, h, w = ring
-    ring_rgb, ring_depth = _ring(path, slots, h, w, "r+")
+    ring_rgb, ring_depth = _ring(path, slots, h, w)
     # Both processes have it mapped now: its name can go (nothing is left behind in /dev/shm if
     # either is killed; the mappings stay valid until both are gone).
     with contextlib.suppress(FileNotFoundError):
@@ -112,8 +117,8 @@ class RenderWorker:
         # Every slot a frame can be in at once: queued (``depth``), being copied out, being written.
         _, w, h = intrinsics(args[1])
         slots = depth + SPARE_SLOTS
-        self._path = _ring_file(slots * h * w * 5)
-        self._ring = _ring(self._path, slots, h, w, "r+")
+        self._path = _ring_file(_ring_bytes(slots, h, w))
+        self._ring = _ring(self._path, slots, h, w)
         self._proc = ctx.Process(target=_serve, args=(args, self._queue, self._stop, wall_clock,
                                                       (self._path, slots, h, w)), daemon=True, name="handtrack-render")
         self._proc.start()
