@@ -47,6 +47,7 @@ skin:
   color_space: ycbcr        # ycbcr | hsv | normrg | combined (all of `combined` agree) | model | kovac
   combined: [ycbcr, hsv, normrg]
   white_balance: none       # none | grey_world: take the light's colour cast off before the colour test
+  cast_fallback: true       # no skin at all in a whole frame (not even a face): test it again with the cast taken off
   depth_first: true         # depth segmentation before colour (false: colour every pixel first, slow)
   stride: 2                 # sample every n-th pixel (at 640 px width; scaled with the width)
   depth:                    # depth segmentation, done first: only this band is colour-tested

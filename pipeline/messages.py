@@ -122,6 +122,9 @@ class SkinResult:
     # seen (behind a nearer surface, outside the image: ``depth.hidden_at``): the selector never
     # publishes one unseen. Empty when a skin hand was found (not looked for then).
     hidden_hands_m: tuple[Vec3, ...] = ()
+    # The light's colour cast was taken off for this frame's colour test (``skin.cast_fallback``:
+    # a whole-frame search found no skin without it).
+    cast_off: bool = False
 
 
 @dataclass(frozen=True)

@@ -101,7 +101,8 @@ async function onView(v) {
   wrap.dataset.clusters = cands.length;
   wrap.dataset.joints = Object.keys(v.overlays.joints).length;
   const rejected = cands.filter((c) => c.status === "rejected").length;
-  $("view-info").textContent = `frame ${v.seq} · ${cands.length} hand candidates, ${rejected} rejected`;
+  $("view-info").textContent = `frame ${v.seq} · ${cands.length} hand candidates, ${rejected} rejected` +
+    (v.overlays.cast_off ? " · light's colour cast taken off (nothing passed the colour test without)" : "");
   candidateTable(cands);
 }
 

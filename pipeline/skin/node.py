@@ -17,7 +17,14 @@ from pipeline.select import FrozenJoints
 from pipeline.skin.adaptive import ThresholdTuner
 from pipeline.skin.calibrate import PersonCalibrator, face_pixels, model_of
 from pipeline.skin.clusters import euclidean_clusters
-from pipeline.skin.colour import PersonModel, balance, person_mask, skin_mask, white_balance_gains
+from pipeline.skin.colour import (
+    PersonModel,
+    balance,
+    grey_world_gains,
+    person_mask,
+    skin_mask,
+    white_balance_gains,
+)
 from pipeline.skin.depth import back_project, depth_candidates, hidden_at, pixels_at
 from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
@@ -177,7 +184,10 @@ class SkinNode:
         self._frozen_now: frozenset[int] = frozenset()  # this frame's frozen joints
         self._since_full = 0
         self._last_followed: tuple[np.ndarray, float] | None = None
-        self._gains: tuple[Frame, np.ndarray | None] | None = None  # this frame's white-balance gains
+        self._gains: tuple[Frame, bool, np.ndarray | None] | None = None  # this frame's white-balance gains
+        # The light's cast is being taken off (``skin.cast_fallback``): the last whole-frame search
+        # found no skin without it. Until a whole-frame search finds skin without it again.
+        self.cast_off = False
         # The followed hand's length when last seen whole (not cut), with its track: a candidate the
         # border cuts where that hand is predicted, no longer than it was, is that hand, not an arm.
         self._whole_len: tuple[int | None, float] | None = None
@@ -191,6 +201,7 @@ class SkinNode:
         self.shape.reset()
         self.heads.reset()
         self.calibrator.reset()
+        self.cast_off = False
 
     def close(self) -> None:
         pass
@@ -275,12 +286,20 @@ class SkinNode:
             return [m] if m is not None else []
         return []
 
+    def _cast(self, cfg: Config) -> bool:
+        """Is the light's cast being taken off (``cast_off``, where the configuration still asks for it)?"""
+        sc = cfg.skin
+        return self.cast_off and sc.cast_fallback and sc.depth_first and sc.white_balance == "none"
+
     def _balanced(self, cfg: Config, frame: Frame, pixels: np.ndarray) -> np.ndarray:
-        """``pixels`` of ``frame`` with the configured white balance applied: what the colour test
-        classifies, and so also what the tuner and the calibration learn from (gains once per frame)."""
-        if self._gains is None or self._gains[0] is not frame:
-            self._gains = (frame, white_balance_gains(frame.rgb, cfg.skin))
-        return balance(pixels, self._gains[1])
+        """``pixels`` of ``frame`` with the configured white balance applied (grey world while the
+        cast is taken off: ``cast_off``): what the colour test classifies, and so also what the
+        tuner and the calibration learn from (gains once per frame)."""
+        cast = self._cast(cfg)
+        if self._gains is None or self._gains[0] is not frame or self._gains[1] != cast:
+            gains = grey_world_gains(frame.rgb) if cast else white_balance_gains(frame.rgb, cfg.skin)
+            self._gains = (frame, cast, gains)
+        return balance(pixels, self._gains[2])
 
     def _colour_test(self, cfg: Config, frame: Frame, pixels: np.ndarray) -> np.ndarray:
         """Skin or not for depth-band pixels: the person's own colour once calibrated, else the
@@ -363,7 +382,19 @@ class SkinNode:
             cand = None
             observe_heads(np.zeros((0, 3)))
             return empty(f"no depth reading in range {sc.depth.near_m}-{sc.depth.far_m} m{where}")
-        is_skin = self._colour_test(cfg, frame, pixels_at(frame.rgb, u, v))
+        band_px = pixels_at(frame.rgb, u, v)
+        if roi is None and sc.cast_fallback and sc.depth_first and sc.white_balance == "none":
+            # A whole-frame search decides whether the light's cast is taken off: when nothing in the
+            # whole depth band is skin without it, not even a face, the light is so far from white
+            # that the ranges miss everyone; the searches that follow keep that until a whole-frame
+            # search finds skin without it again.
+            self.cast_off = False
+            is_skin = self._colour_test(cfg, frame, band_px)
+            if int(np.count_nonzero(is_skin)) < sc.cluster.min_points:
+                self.cast_off = True
+                is_skin = self._colour_test(cfg, frame, band_px)
+        else:
+            is_skin = self._colour_test(cfg, frame, band_px)
         su, sv, sz = u[is_skin], v[is_skin], z[is_skin]
         n_skin = int(sz.size)
         if n_skin == 0:
@@ -609,7 +640,7 @@ class SkinNode:
         # Read only where no skin hand was found: not looked for otherwise.
         hidden = self._hidden_hands(cfg, frame, joints) if res.object_m is None else ()
         return dataclasses.replace(res, filtered_m=filtered, covariance_m2=cov, velocity_m_s=vel, searched_px=searched,
-                                   hidden_hands_m=hidden)
+                                   hidden_hands_m=hidden, cast_off=self._cast(cfg))
 
     @staticmethod
     def _hidden_hands(cfg: Config, frame: Frame, joints: Joints | None) -> tuple[Vec3, ...]:

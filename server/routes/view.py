@@ -18,7 +18,7 @@ from fastapi import APIRouter, WebSocket
 
 from pipeline.config import JOINT_NAMES, Config
 from pipeline.messages import Frame, HandPose, Joints, SkinResult
-from pipeline.skin.colour import Ranges, skin_mask, white_balanced
+from pipeline.skin.colour import Ranges, balance, grey_world_gains, skin_mask, white_balanced
 from server.routes.stream import race
 from server.security import admit
 
@@ -52,7 +52,9 @@ def build_view(cfg: Config, frame: Frame, skin: SkinResult | None, joints: Joint
     band = (depth > 0) & (depth >= cfg.skin.depth.near_m * 1000) & (depth <= cfg.skin.depth.far_m * 1000)
     mask = np.zeros(band.shape, np.uint8)
     if band.any():
-        px = white_balanced(frame.rgb, small[band], cfg.skin)
+        # As the skin branch saw it: with the light's cast taken off where it did (cast fallback).
+        px = (balance(small[band], grey_world_gains(frame.rgb)) if skin is not None and skin.cast_off
+              else white_balanced(frame.rgb, small[band], cfg.skin))
         mask[band] = skin_mask(px, cfg.skin.color_space, cfg.skin, ranges).astype(np.uint8) * 255
     _, png = cv2.imencode(".png", mask)
     K = frame.K
@@ -68,6 +70,7 @@ def build_view(cfg: Config, frame: Frame, skin: SkinResult | None, joints: Joint
                              "arm_cm": None if cand.arm_distance_m is None else round(100 * cand.arm_distance_m, 1)}
                             for cand in skin.candidates]
         ov["roi"] = [round(c * scale, 1) for c in skin.roi_px] if skin.roi_px else None
+        ov["cast_off"] = skin.cast_off
         ov["skin"] = _project(skin.object_m, K, scale)
         if cfg.face.remove_near_head:
             for hd in skin.heads_m:

@@ -190,20 +190,63 @@ def test_a_person_leaning_towards_the_robot_keeps_the_hand_at_rest_behind_the_fa
 
 def test_white_balance_finds_the_hand_under_cool_light() -> None:
     # Random-suite episode 179 (suite seed 0): bright, cool light; no pixel of the hands passes the
-    # YCbCr box. With the light's cast taken off (shades of grey over the whole frame), it is found.
+    # YCbCr box. With the light's cast taken off (shades of grey over the whole frame), it is found:
+    # always (white_balance: grey_world), or because nothing in the frame passed without it (the
+    # default cast fallback).
     from pipeline.sources.episodes import Episode
     from tests.pipeline.scenes import errors_cm, run
 
     ep = Episode(0, 179)
     assert ep.conditions["colour_temperature"] == "cool"
 
-    def found(white_balance: str) -> float:
-        errs, n = errors_cm(run(ep, 30, patch={"skin": {"white_balance": white_balance}}))
+    def found(white_balance: str, fallback: bool) -> float:
+        errs, n = errors_cm(run(ep, 30, patch={"skin": {"white_balance": white_balance, "cast_fallback": fallback}}))
         assert n >= 25
         return float(np.mean(np.isfinite(errs) & (errs < 5.0)))
 
-    assert found("none") <= 0.1
-    assert found("grey_world") >= 0.9
+    assert found("none", False) <= 0.1
+    assert found("grey_world", False) >= 0.9
+    assert found("none", True) >= 0.9
+
+
+def test_the_cast_is_taken_off_only_where_nothing_passes_without_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A whole-frame search that finds skin leaves the pixels as they are (the handover scene: not
+    one frame balanced, every output as with the fallback off); one that finds none under a cool
+    light takes the cast off, the searches in the region that follow keep it, and what the tuner
+    and the calibration are given then is balanced as what the test classifies."""
+    import pipeline.skin.node as node_mod
+    from pipeline.sources.episodes import Episode
+
+    scene = SyntheticScene("handover", "vga", 0)
+    on, off = SkinNode(), SkinNode()
+    cfg_off = apply_patch(Config(), {"skin": {"cast_fallback": False}})
+    skel = SkeletonNode()
+    for i in range(0, 40, 2):
+        frame = scene.render(i)
+        joints = skel.process(Config(), frame)
+        a, b = on.process(Config(), frame, joints), off.process(cfg_off, frame, joints)
+        assert not on.cast_off
+        assert a.object_m == b.object_m and a.reason == b.reason
+
+    calls: list[int] = []
+    gains = node_mod.grey_world_gains
+    monkeypatch.setattr(node_mod, "grey_world_gains", lambda rgb: calls.append(1) or gains(rgb))
+    ep = Episode(0, 179)
+    node = SkinNode()
+    rois = 0
+    for i in range(20):
+        frame, _ = ep.render(i)
+        res = node.process(Config(), dataclasses.replace(frame, skeleton_m=None))
+        rois += res.roi_px is not None
+        assert node.cast_off  # nothing passes without it in this light, in any frame
+    assert calls and rois >= 10
+    # What the tuner and the calibration are given is balanced as the colour test's pixels are.
+    from pipeline.skin.colour import balance
+
+    px = np.ascontiguousarray(frame.rgb[::40, ::40].reshape(-1, 3))
+    want = balance(px, gains(frame.rgb))
+    assert not np.array_equal(want, px)
+    assert np.array_equal(node._balanced(Config(), frame, px), want)
 
 
 def test_the_tuner_learns_the_white_balanced_pixels(monkeypatch: pytest.MonkeyPatch) -> None:
