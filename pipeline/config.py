@@ -262,8 +262,8 @@ class SkinConfig(_Model):
     cast_fallback: bool = Field(True, description="when the colour test finds no skin (fewer points than "
                                 "cluster.min_points) in a whole frame's depth band (depth_first), test that band "
                                 "again with the light's colour cast taken off (grey world), and go on so until a "
-                                "whole-frame search finds skin without: a light so cool or warm that not even the "
-                                "face passes")
+                                "whole-frame search finds half as much skin without it as with it: a light so cool "
+                                "or warm that not even the face passes")
     depth_first: bool = Field(True, description="depth segmentation before the colour test (false: the "
                               "original's slow path, colour on every pixel first; for benchmarks)")
     stride: int = Field(2, ge=1, le=8, description="pixel sampling step at 640 px width, scaled to the frame "

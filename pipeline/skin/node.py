@@ -147,6 +147,9 @@ def _vouches(arms: Arms, hyps: list[Hypothesis], p: np.ndarray) -> bool:
     return False
 
 
+CAST_KEEP = 0.5  # the cast stays off until the raw pixels pass this share of the skin the balanced ones do
+
+
 @dataclass
 class _Search:
     result: SkinResult  # without object and candidates until the identity step
@@ -387,12 +390,18 @@ class SkinNode:
             # A whole-frame search decides whether the light's cast is taken off: when nothing in the
             # whole depth band is skin without it, not even a face, the light is so far from white
             # that the ranges miss everyone; the searches that follow keep that until a whole-frame
-            # search finds skin without it again.
-            self.cast_off = False
+            # search finds, without it, at least CAST_KEEP of the skin it finds with it (under a
+            # white light the two are about the same; a few specks passing are no sign of one).
+            was_off, self.cast_off = self.cast_off, False
             is_skin = self._colour_test(cfg, frame, band_px)
-            if int(np.count_nonzero(is_skin)) < sc.cluster.min_points:
+            n_raw = int(np.count_nonzero(is_skin))
+            if was_off or n_raw < sc.cluster.min_points:
                 self.cast_off = True
-                is_skin = self._colour_test(cfg, frame, band_px)
+                balanced = self._colour_test(cfg, frame, band_px)
+                if n_raw >= sc.cluster.min_points and n_raw >= CAST_KEEP * int(np.count_nonzero(balanced)):
+                    self.cast_off = False
+                else:
+                    is_skin = balanced
         else:
             is_skin = self._colour_test(cfg, frame, band_px)
         su, sv, sz = u[is_skin], v[is_skin], z[is_skin]

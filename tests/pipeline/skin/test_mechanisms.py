@@ -213,7 +213,8 @@ def test_the_cast_is_taken_off_only_where_nothing_passes_without_it(monkeypatch:
     """A whole-frame search that finds skin leaves the pixels as they are (the handover scene: not
     one frame balanced, every output as with the fallback off); one that finds none under a cool
     light takes the cast off, the searches in the region that follow keep it, and what the tuner
-    and the calibration are given then is balanced as what the test classifies."""
+    and the calibration are given then is balanced as what the test classifies; under a white light
+    the next whole-frame search leaves the pixels as they are again."""
     import pipeline.skin.node as node_mod
     from pipeline.sources.episodes import Episode
 
@@ -247,6 +248,14 @@ def test_the_cast_is_taken_off_only_where_nothing_passes_without_it(monkeypatch:
     want = balance(px, gains(frame.rgb))
     assert not np.array_equal(want, px)
     assert np.array_equal(node._balanced(Config(), frame, px), want)
+
+    # Under a white light again the raw pixels pass about as much skin as balanced ones: a
+    # whole-frame search leaves the pixels as they are again (a few specks passing would not).
+    back = SkinNode()
+    back.cast_off = True
+    frame = scene.render(0)
+    res = back.process(Config(), frame, skel.process(Config(), frame))
+    assert res.roi_px is None and not back.cast_off and not res.cast_off and res.object_m is not None
 
 
 def test_the_tuner_learns_the_white_balanced_pixels(monkeypatch: pytest.MonkeyPatch) -> None:
