@@ -130,15 +130,18 @@ def grey_world_gains(rgb: np.ndarray, step: int = 8, p: float = 6.0) -> np.ndarr
     return np.clip(g, 0.5, 2.0).astype(np.float32)
 
 
-def white_balance_gains(image_rgb: np.ndarray, cfg: SkinConfig) -> np.ndarray | None:
-    """The gains ``cfg.white_balance`` asks for on this image (None: none)."""
-    return grey_world_gains(image_rgb) if cfg.white_balance == "grey_world" else None
+def white_balance_gains(image_rgb: np.ndarray, cfg: SkinConfig, cast_off: bool = False) -> np.ndarray | None:
+    """The gains the colour test applies on this image (None: none): what ``cfg.white_balance``
+    asks for, or grey world where the skin branch took the light's cast off (``cast_off``: the
+    cast fallback, ``SkinResult.cast_off``)."""
+    return grey_world_gains(image_rgb) if cfg.white_balance == "grey_world" or cast_off else None
 
 
-def white_balanced(image_rgb: np.ndarray, pixels_rgb: np.ndarray, cfg: SkinConfig) -> np.ndarray:
-    """``pixels_rgb`` (taken from ``image_rgb``) with ``cfg.white_balance`` applied: the pixels the
-    colour test sees."""
-    return balance(pixels_rgb, white_balance_gains(image_rgb, cfg))
+def white_balanced(image_rgb: np.ndarray, pixels_rgb: np.ndarray, cfg: SkinConfig,
+                   cast_off: bool = False) -> np.ndarray:
+    """``pixels_rgb`` (taken from ``image_rgb``) balanced as the colour test sees them
+    (``white_balance_gains``)."""
+    return balance(pixels_rgb, white_balance_gains(image_rgb, cfg, cast_off))
 
 
 def balance(pixels_rgb: np.ndarray, gains: np.ndarray | None) -> np.ndarray:

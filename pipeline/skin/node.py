@@ -17,14 +17,7 @@ from pipeline.select import FrozenJoints
 from pipeline.skin.adaptive import ThresholdTuner
 from pipeline.skin.calibrate import PersonCalibrator, face_pixels, model_of
 from pipeline.skin.clusters import euclidean_clusters
-from pipeline.skin.colour import (
-    PersonModel,
-    balance,
-    grey_world_gains,
-    person_mask,
-    skin_mask,
-    white_balance_gains,
-)
+from pipeline.skin.colour import PersonModel, balance, person_mask, skin_mask, white_balance_gains
 from pipeline.skin.depth import back_project, depth_candidates, hidden_at, pixels_at
 from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
@@ -148,6 +141,11 @@ def _vouches(arms: Arms, hyps: list[Hypothesis], p: np.ndarray) -> bool:
 
 
 CAST_KEEP = 0.5  # the cast stays off until the raw pixels pass this share of the skin the balanced ones do
+
+
+def _cast_fallback(sc: SkinConfig) -> bool:
+    """Does the configuration ask for the cast fallback (and leave it something to do)?"""
+    return sc.cast_fallback and sc.depth_first and sc.white_balance == "none"
 
 
 @dataclass
@@ -291,24 +289,23 @@ class SkinNode:
 
     def _cast(self, cfg: Config) -> bool:
         """Is the light's cast being taken off (``cast_off``, where the configuration still asks for it)?"""
-        sc = cfg.skin
-        return self.cast_off and sc.cast_fallback and sc.depth_first and sc.white_balance == "none"
+        return self.cast_off and _cast_fallback(cfg.skin)
 
-    def _balanced(self, cfg: Config, frame: Frame, pixels: np.ndarray) -> np.ndarray:
+    def _balanced(self, cfg: Config, frame: Frame, pixels: np.ndarray, cast: bool | None = None) -> np.ndarray:
         """``pixels`` of ``frame`` with the configured white balance applied (grey world while the
-        cast is taken off: ``cast_off``): what the colour test classifies, and so also what the
-        tuner and the calibration learn from (gains once per frame)."""
-        cast = self._cast(cfg)
+        cast is taken off, or with ``cast`` True; None: as ``cast_off`` says): what the colour test
+        classifies, and so also what the tuner and the calibration learn from (gains once per frame)."""
+        cast = self._cast(cfg) if cast is None else cast
         if self._gains is None or self._gains[0] is not frame or self._gains[1] != cast:
-            gains = grey_world_gains(frame.rgb) if cast else white_balance_gains(frame.rgb, cfg.skin)
-            self._gains = (frame, cast, gains)
+            self._gains = (frame, cast, white_balance_gains(frame.rgb, cfg.skin, cast))
         return balance(pixels, self._gains[2])
 
-    def _colour_test(self, cfg: Config, frame: Frame, pixels: np.ndarray) -> np.ndarray:
+    def _colour_test(self, cfg: Config, frame: Frame, pixels: np.ndarray, cast: bool | None = None) -> np.ndarray:
         """Skin or not for depth-band pixels: the person's own colour once calibrated, else the
-        configured colour test (tuned ranges when adaptive), after the white balance if asked."""
+        configured colour test (tuned ranges when adaptive), after the white balance if asked
+        (``cast``: as in ``_balanced``)."""
         sc = cfg.skin
-        px = self._balanced(cfg, frame, pixels)
+        px = self._balanced(cfg, frame, pixels, cast)
         people = self.people(cfg, frame.stamp_s)
         if people:
             return person_mask(px, people, sc.calibration.max_distance, sc.calibration.min_llr)
@@ -386,22 +383,21 @@ class SkinNode:
             observe_heads(np.zeros((0, 3)))
             return empty(f"no depth reading in range {sc.depth.near_m}-{sc.depth.far_m} m{where}")
         band_px = pixels_at(frame.rgb, u, v)
-        if roi is None and sc.cast_fallback and sc.depth_first and sc.white_balance == "none":
+        if roi is None and _cast_fallback(sc):
             # A whole-frame search decides whether the light's cast is taken off: when nothing in the
             # whole depth band is skin without it, not even a face, the light is so far from white
             # that the ranges miss everyone; the searches that follow keep that until a whole-frame
             # search finds, without it, at least CAST_KEEP of the skin it finds with it (under a
             # white light the two are about the same; a few specks passing are no sign of one).
-            was_off, self.cast_off = self.cast_off, False
-            is_skin = self._colour_test(cfg, frame, band_px)
+            is_skin = self._colour_test(cfg, frame, band_px, cast=False)
             n_raw = int(np.count_nonzero(is_skin))
-            if was_off or n_raw < sc.cluster.min_points:
-                self.cast_off = True
-                balanced = self._colour_test(cfg, frame, band_px)
-                if n_raw >= sc.cluster.min_points and n_raw >= CAST_KEEP * int(np.count_nonzero(balanced)):
-                    self.cast_off = False
-                else:
+            cast = self.cast_off or n_raw < sc.cluster.min_points
+            if cast:
+                balanced = self._colour_test(cfg, frame, band_px, cast=True)
+                cast = n_raw < sc.cluster.min_points or n_raw < CAST_KEEP * int(np.count_nonzero(balanced))
+                if cast:
                     is_skin = balanced
+            self.cast_off = cast
         else:
             is_skin = self._colour_test(cfg, frame, band_px)
         su, sv, sz = u[is_skin], v[is_skin], z[is_skin]

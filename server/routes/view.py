@@ -18,7 +18,7 @@ from fastapi import APIRouter, WebSocket
 
 from pipeline.config import JOINT_NAMES, Config
 from pipeline.messages import Frame, HandPose, Joints, SkinResult
-from pipeline.skin.colour import Ranges, balance, grey_world_gains, skin_mask, white_balanced
+from pipeline.skin.colour import Ranges, skin_mask, white_balanced
 from server.routes.stream import race
 from server.security import admit
 
@@ -53,8 +53,7 @@ def build_view(cfg: Config, frame: Frame, skin: SkinResult | None, joints: Joint
     mask = np.zeros(band.shape, np.uint8)
     if band.any():
         # As the skin branch saw it: with the light's cast taken off where it did (cast fallback).
-        px = (balance(small[band], grey_world_gains(frame.rgb)) if skin is not None and skin.cast_off
-              else white_balanced(frame.rgb, small[band], cfg.skin))
+        px = white_balanced(frame.rgb, small[band], cfg.skin, skin is not None and skin.cast_off)
         mask[band] = skin_mask(px, cfg.skin.color_space, cfg.skin, ranges).astype(np.uint8) * 255
     _, png = cv2.imencode(".png", mask)
     K = frame.K

@@ -215,7 +215,7 @@ def test_the_cast_is_taken_off_only_where_nothing_passes_without_it(monkeypatch:
     light takes the cast off, the searches in the region that follow keep it, and what the tuner
     and the calibration are given then is balanced as what the test classifies; under a white light
     the next whole-frame search leaves the pixels as they are again."""
-    import pipeline.skin.node as node_mod
+    import pipeline.skin.colour as colour_mod
     from pipeline.sources.episodes import Episode
 
     scene = SyntheticScene("handover", "vga", 0)
@@ -230,8 +230,8 @@ def test_the_cast_is_taken_off_only_where_nothing_passes_without_it(monkeypatch:
         assert a.object_m == b.object_m and a.reason == b.reason
 
     calls: list[int] = []
-    gains = node_mod.grey_world_gains
-    monkeypatch.setattr(node_mod, "grey_world_gains", lambda rgb: calls.append(1) or gains(rgb))
+    gains = colour_mod.grey_world_gains
+    monkeypatch.setattr(colour_mod, "grey_world_gains", lambda rgb: calls.append(1) or gains(rgb))
     ep = Episode(0, 179)
     node = SkinNode()
     rois = 0
