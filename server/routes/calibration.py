@@ -77,8 +77,9 @@ def preview(cfg: Config, frame: Frame, skin: SkinResult | None, req: PreviewRequ
     px = _pixels(cfg, frame, skin, req)
     if isinstance(px, str):
         return px
-    # Learnt, and shown, as the colour test will see the pixels (one set of gains for both).
-    gains = white_balance_gains(frame.rgb, cfg.skin)
+    # Learnt, and shown, as the colour test will see the pixels (one set of gains for both): with the
+    # light's cast off where the skin branch took it off (the cast fallback), as the tuner learns.
+    gains = white_balance_gains(frame.rgb, cfg.skin, skin is not None and skin.cast_off)
     model = fit_person(balance(px, gains))
     if model is None:
         return f"not enough skin-coloured pixels to learn from ({px.shape[0]} there)"
