@@ -14,8 +14,9 @@ with the episode's robot position, and every frame is scored against the render'
 The same figures are given per drawn condition (``by_condition``), so a failure shows its cause,
 and per episode (the worst ones are listed in the report). Episodes run in parallel processes.
 
-``sensor`` degrades every rendered frame before tracking (``SENSORS``): a check of how the rules'
-constants, set for a Kinect-class sensor, hold on a worse or different one; the truth is unchanged.
+``sensor`` degrades every rendered frame before tracking (``SENSORS``), or renders it through another
+lens (``FOCAL_SCALE``): a check of how the rules' constants, set for a Kinect-class sensor, hold on
+a worse or different one; the truth is unchanged (with another lens, rendered through it).
 """
 
 from __future__ import annotations
@@ -30,8 +31,8 @@ import numpy as np
 
 from pipeline.config import Config, apply_patch
 from pipeline.evaluate import positions, run_jobs
+from pipeline.sensors import FOCAL_SCALE, degrade
 from pipeline.sensors import check as check_sensor
-from pipeline.sensors import degrade
 
 ON_HAND_M = 0.10
 LABEL_RADIUS_M = 0.12
@@ -101,7 +102,7 @@ def run_episode(seed: int, index: int, frames: int, config_json: dict[str, Any],
 
     cv2.setNumThreads(1)
     config = validate_config(config_json)
-    ep = Episode(seed, index, resolution, config.source.fps)
+    ep = Episode(seed, index, resolution, config.source.fps, FOCAL_SCALE.get(sensor, 1.0))
     rendered = [ep.render(i) for i in range(frames)]
     rng = np.random.default_rng([seed, index, 7])
     rec = Recording.from_frames([degrade(f, sensor, rng) for f, _ in rendered])

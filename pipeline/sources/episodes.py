@@ -257,7 +257,10 @@ class Episode:
     robot is in this camera's optical frame (the episode's ``robot.position_m``).
     """
 
-    def __init__(self, seed: int, index: int, resolution: str = "vga", fps: float = 30.0):
+    def __init__(self, seed: int, index: int, resolution: str = "vga", fps: float = 30.0,
+                 focal_scale: float = 1.0):
+        """``focal_scale``: the camera's focal length times this (``render.Renderer``): the same scene,
+        drawn (framed, objects cut by the border) for the default lens, seen through another."""
         self.seed, self.index, self.fps = seed, index, fps
         rng = np.random.default_rng([seed, index, 1201])
         self.rng = rng
@@ -310,6 +313,9 @@ class Episode:
         self.conditions["objects"] = str(len(self.things))
         self.conditions["object"] = ",".join(sorted({t.kind for t in self.things})) or "none"
         self.conditions["placement"] = ",".join(sorted({t.placement for t in self.things})) or "none"
+        if focal_scale != 1.0:  # drawn for the default lens above; rendered through this one
+            self.renderer = Renderer(resolution, seed * 1009 + index, room, focal_scale=focal_scale)
+            self.K = self.renderer.K
 
     # -- drawing ------------------------------------------------------------------------------
 

@@ -149,11 +149,15 @@ class Renderer:
     N_NOISE = 4
 
     def __init__(self, resolution: str, seed: int, room: Room | None = None,
-                 pose: tuple[np.ndarray, np.ndarray] | None = None):
+                 pose: tuple[np.ndarray, np.ndarray] | None = None, focal_scale: float = 1.0):
         """``pose``: (rotation camera optical -> world, camera centre) instead of the room's camera
-        (several cameras on one scene)."""
+        (several cameras on one scene). ``focal_scale``: the focal length times this (another lens:
+        below 1 a wider field of view, as a RealSense-class camera's)."""
         self.room = room = room or Room()
         self.K, self.width, self.height = intrinsics(resolution)
+        if focal_scale != 1.0:
+            self.K[0, 0] *= focal_scale
+            self.K[1, 1] *= focal_scale
         if pose is None:
             self.R_wc, self.C = camera_pose(room.camera_tilt_deg, room.camera_height_m, room.camera_roll_deg)
         else:

@@ -64,7 +64,8 @@ def test_an_unknown_sensor_is_refused_before_any_work() -> None:
 
     with pytest.raises(ValueError, match=r"unknown sensor 'kinect2'.*as_rendered"):
         run_suite(1, 0, 3, Config(), sensor="kinect2")
-    assert set(SENSORS) == {"as_rendered", "upscaled", "depth_noise", "depth_holes", "colour_noise", "shadows"}
+    assert set(SENSORS) == {"as_rendered", "upscaled", "depth_noise", "depth_holes", "colour_noise", "wide",
+                            "shadows"}
 
 
 def test_the_suite_reports_the_sensor_it_ran() -> None:
@@ -95,3 +96,34 @@ def test_shadowed_frames_lose_depth_only_beside_steps(frame) -> None:  # type: i
     lost = (frame.depth_mm > 0) & (out == 0)
     assert 0 < lost.sum() < 0.2 * (frame.depth_mm > 0).sum()
     assert np.array_equal(out[~lost], frame.depth_mm[~lost]) and out.dtype == frame.depth_mm.dtype
+
+
+def test_a_wide_lens_renders_the_same_scene_at_its_own_focal_length() -> None:
+    from pipeline.sensors import FOCAL_SCALE
+
+    # Suite seed 1 episode 21: drawn for a wider lens it would frame the person otherwise (the draw
+    # checks what is in view); the variant must show the same scene.
+    a, b = Episode(1, 21), Episode(1, 21, focal_scale=FOCAL_SCALE["wide"])
+    assert a.conditions == b.conditions and a.robot_c == b.robot_c
+    f, t = a.render(10)
+    w, tw = b.render(10)
+    assert w.K[0, 0] == pytest.approx(0.75 * f.K[0, 0]) and w.K[1, 1] == pytest.approx(0.75 * f.K[1, 1])
+    assert np.array_equal(w.K[:, 2], f.K[:, 2]) and w.rgb.shape == f.rgb.shape
+    # The same 3D scene (the truth is in metres), seen smaller: a hand covers about 0.75^2 of its pixels.
+    assert np.array_equal(w.skeleton_m, f.skeleton_m, equal_nan=True)
+    assert np.allclose(tw.hands, t.hands, equal_nan=True)
+    assert 0.4 < tw.hand_px / t.hand_px < 0.75
+    # Where the original sees a point, the wide frame sees it where its intrinsics say, at its depth.
+    vs, us = np.nonzero(f.depth_mm[200:280, 280:360])
+    v, u = 200 + int(vs[0]), 280 + int(us[0])
+    z = f.depth_mm[v, u] / 1000.0
+    uu = w.K[0, 2] + (u - f.K[0, 2]) * 0.75
+    vv = w.K[1, 2] + (v - f.K[1, 2]) * 0.75
+    assert abs(int(w.depth_mm[round(vv), round(uu)]) - int(f.depth_mm[v, u])) <= 30 + 20 * z
+    assert degrade(w, "wide", np.random.default_rng(0)) is w  # nothing is done to the frame after
+
+
+def test_the_default_lens_renders_the_frames_as_before() -> None:
+    a, _ = Episode(0, 3).render(5)
+    b, _ = Episode(0, 3, focal_scale=1.0).render(5)
+    assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth_mm, b.depth_mm) and np.array_equal(a.K, b.K)
