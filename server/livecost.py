@@ -118,9 +118,10 @@ def track_cost(recording: Path) -> dict[str, Any]:
 def paced_compute(frames: list[Any], period_s: float = 1 / 30, passes: int = 2) -> dict[str, Any]:
     """The nodes' compute per frame (skeleton, skin, selector; CPU time of this thread) with the
     frames back to back, as the benchmark times them, and paced at the camera's period with the
-    thread asleep in between, as live. A core that idled between frames computes the same frame
-    more slowly (caches, branch predictors and its clock are no longer warm): the live server's
-    CPU per frame includes that, which no engine overhead explains."""
+    thread asleep in between, as live. Paced, the same frame costs more: its working set (code and
+    data) has left the caches the machine shares within about 10 ms of not being used (a busy loop
+    in the gap instead of the sleep costs the same, README: Benchmark). The live server's CPU per
+    frame includes that, which no engine overhead explains."""
     import numpy as np
 
     from pipeline.config import Config
