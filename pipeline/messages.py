@@ -118,9 +118,10 @@ class SkinResult:
     searched_px: int = 0  # pixels the depth band was taken from
     removed_clusters: int = 0  # candidates rejected (face, flat, too big, ...)
     heads_m: tuple[Vec3, ...] = ()  # every head removed from the skin points this frame
-    # In a frame without a skin hand, the skeleton hand joints that the depth image shows cannot be
-    # seen (behind a nearer surface, outside the image: ``depth.hidden_at``): the selector never
-    # publishes one unseen. Empty when a skin hand was found (not looked for then).
+    # In a frame without a skin hand, the skeleton hand joints that cannot be seen: the depth image
+    # shows them behind a nearer surface or outside the image (``depth.hidden_at``), or the search
+    # looked there and found no skin at them (``node.SEEN_SKIN_M``). The selector never publishes one
+    # unseen. Empty when a skin hand was found (not looked for then).
     hidden_hands_m: tuple[Vec3, ...] = ()
     # The light's colour cast was taken off for this frame's colour test (``skin.cast_fallback``:
     # a whole-frame search found no skin without it).

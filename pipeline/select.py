@@ -138,8 +138,8 @@ class SelectorNode:
 
     A frame with a skin hand is selected by the configured rule. A frame without one, shortly after
     the last skin hand (less than ``health.wait_timeout_s`` of capture time), gives the skeleton
-    hand only if it still agrees with that last skin hand and the depth image does not show it hidden
-    (``SkinResult.hidden_hands_m``), else no position. Longer without a skin
+    hand only if it still agrees with that last skin hand and is not unseen (``SkinResult.hidden_hands_m``:
+    hidden in the depth image, or no skin found at it), else no position. Longer without a skin
     hand is ``waiting``: no invented position, and the skin branch's reason. The skeleton alone never
     becomes the hand: the original published an error and waited when skin input was missing.
     """
@@ -198,7 +198,8 @@ class SelectorNode:
             if skel is not None and not hidden and distance(skel, self._last_skin[0]) <= sel.switch_distance_m:
                 return self._pose(cfg, skin, skel, "skeleton", "tracking", None, skel)
             why = f"no skin hand in this frame: {skin.reason}" + (
-                "; the skeleton's hand is hidden (behind a nearer surface or outside the image)" if hidden else "")
+                "; the skeleton's hand is not seen (hidden behind a nearer surface, outside the image, "
+                "or no skin at it)" if hidden else "")
             return self._pose(cfg, skin, None, None, "tracking", why, skel)
         self._window.clear()
         return self._pose(cfg, skin, None, None, "waiting", skin.reason or "no skin hand", skel)

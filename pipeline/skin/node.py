@@ -141,6 +141,25 @@ def _vouches(arms: Arms, hyps: list[Hypothesis], p: np.ndarray) -> bool:
 
 
 CAST_KEEP = 0.5  # the cast stays off until the raw pixels pass this share of the skin the balanced ones do
+# A skeleton hand joint (the palm centre) is seen as skin when a skin point of the search lies within
+# this of it: half a palm's length (the finger roots lie 4-5 cm from its centre) and the tracker's error.
+SEEN_SKIN_M = 0.06
+
+
+def _no_skin_at(p: np.ndarray, s: _Search, frame: Frame) -> bool:
+    """Did the search ``s`` look where ``p`` (camera frame) projects, or where the image border
+    nearest it is (a palm centre just outside the image shows its fingers or wrist inside), and find
+    no skin within ``SEEN_SKIN_M`` of it? (Not looked there, or no colour test: False, no evidence.)"""
+    if s.raw_skin is None or p[2] <= 0.1:
+        return False
+    h, w = frame.shape
+    u = min(max(frame.K[0, 0] * p[0] / p[2] + frame.K[0, 2], 0.0), w - 1.0)
+    v = min(max(frame.K[1, 1] * p[1] / p[2] + frame.K[1, 2], 0.0), h - 1.0)
+    u0, v0, u1, v1 = s.result.roi_px if s.result.roi_px is not None else (0, 0, w, h)
+    if not (u0 <= u < u1 and v0 <= v < v1):
+        return False
+    d = s.raw_skin - p
+    return not bool((np.einsum("ij,ij->i", d, d) <= SEEN_SKIN_M**2).any())
 
 
 def _cast_fallback(sc: SkinConfig) -> bool:
@@ -156,6 +175,9 @@ class _Search:
     followed: Hypothesis | None = None
     cand: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # depth-band (u, v, z) searched
     skin: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # skin (u, v, z) after face removal
+    # Every skin point the search found (camera frame, before any was erased with a face), None where
+    # it never came to the colour test (no depth reading in the band).
+    raw_skin: np.ndarray | None = None
 
 
 class SkinNode:
@@ -341,12 +363,14 @@ class SkinNode:
         heads = self.heads.current(frame.stamp_s, cfg.face.head_max_age_s)
         heads_m = tuple(vec3(t.position_m) or (0.0, 0.0, 0.0) for t in heads)
 
+        raw: np.ndarray | None = None  # the skin points, once the colour test ran
+
         def empty(reason: str, depth_points: int = 0, skin_points: int = 0, face_removed_points: int = 0,
                   removed: int = 0, cands: tuple[Candidate, ...] = ()) -> _Search:
             return _Search(SkinResult(frame.seq, frame.stamp_s, None, cands, reason=reason, roi_px=roi,
                                       searched_px=searched, depth_points=depth_points, skin_points=skin_points,
                                       face_removed_points=face_removed_points, removed_clusters=removed,
-                                      heads_m=heads_m), cand=cand)
+                                      heads_m=heads_m), cand=cand, raw_skin=raw)
 
         u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
 
@@ -403,9 +427,10 @@ class SkinNode:
         su, sv, sz = u[is_skin], v[is_skin], z[is_skin]
         n_skin = int(sz.size)
         if n_skin == 0:
-            observe_heads(np.zeros((0, 3)))
+            raw = np.zeros((0, 3))
+            observe_heads(raw)
             return empty(f"no {sc.color_space} skin pixels in depth range", depth_points=n_depth)
-        pts = back_project(su, sv, sz, frame.K)
+        pts = raw = back_project(su, sv, sz, frame.K)
 
         observe_heads(pts)
         keep = np.ones(n_skin, dtype=bool)
@@ -469,7 +494,7 @@ class SkinNode:
 
         return _Search(SkinResult(frame.seq, frame.stamp_s, None, roi_px=roi, searched_px=searched,
                                   depth_points=n_depth, skin_points=n_skin, face_removed_points=removed,
-                                  heads_m=heads_m), hyps, covered, None, cand, (su, sv, sz))
+                                  heads_m=heads_m), hyps, covered, None, cand, (su, sv, sz), raw)
 
     @staticmethod
     def _followed_in(s: _Search, pred: tuple[np.ndarray, np.ndarray] | None, cfg: Config) -> bool:
@@ -643,19 +668,25 @@ class SkinNode:
             cov = tuple(float(x) for x in self.track.covariance().ravel())
         self.waiting_reason = res.reason if res.object_m is None else None
         # Read only where no skin hand was found: not looked for otherwise.
-        hidden = self._hidden_hands(cfg, frame, joints) if res.object_m is None else ()
+        hidden = self._hidden_hands(cfg, frame, joints, s) if res.object_m is None else ()
         return dataclasses.replace(res, filtered_m=filtered, covariance_m2=cov, velocity_m_s=vel, searched_px=searched,
                                    hidden_hands_m=hidden, cast_off=self._cast(cfg))
 
     @staticmethod
-    def _hidden_hands(cfg: Config, frame: Frame, joints: Joints | None) -> tuple[Vec3, ...]:
-        """The fresh skeleton's hand joints that this depth image shows hidden (``depth.hidden_at``)."""
+    def _hidden_hands(cfg: Config, frame: Frame, joints: Joints | None, s: _Search) -> tuple[Vec3, ...]:
+        """The fresh skeleton's hand joints not seen in this frame: hidden in the depth image
+        (``depth.hidden_at``), or inside the searched region with no skin point of the search within
+        ``SEEN_SKIN_M`` of them (what lies there at the hand's depth is a sleeve, a thigh, the stub of
+        a forearm whose hand is behind the back; or the colour test missed the hand: not seen either)."""
         if joints is None or not _fresh(cfg, frame, joints):
             return ()
         out = []
         for j in HANDS:
             h = joints.get(j)
-            if h is not None and hidden_at(frame.depth_mm, frame.K, np.asarray(h)) is not None:
+            if h is None:
+                continue
+            p = np.asarray(h, dtype=np.float64)
+            if hidden_at(frame.depth_mm, frame.K, p) is not None or _no_skin_at(p, s, frame):
                 out.append(h)
         return tuple(out)
 

@@ -99,7 +99,7 @@ def test_a_skeleton_hand_the_depth_image_shows_hidden_is_not_published() -> None
     p = node.process(cfg, dataclasses.replace(skin(1, 0.1, None), hidden_hands_m=(behind,)),
                      joints(stamp=0.1, left=behind))
     assert (p.state, p.position_m, p.source) == ("tracking", None, None)
-    assert "hidden" in str(p.reason)
+    assert "not seen" in str(p.reason)
     # The other hand hidden says nothing about this one.
     p = node.process(cfg, dataclasses.replace(skin(2, 0.2, None), hidden_hands_m=((-0.3, 0.3, 1.6),)),
                      joints(stamp=0.2, left=behind))

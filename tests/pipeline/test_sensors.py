@@ -68,13 +68,14 @@ def test_an_unknown_sensor_is_refused_before_any_work() -> None:
                             "shadows"}
 
 
-def test_the_suite_reports_the_sensor_it_ran() -> None:
+@pytest.mark.parametrize("sensor", ["upscaled", "wide"])
+def test_the_suite_reports_the_sensor_it_ran(sensor: str) -> None:
     from pipeline.config import Config
     from pipeline.suite import markdown, run_suite
 
-    result, scores = run_suite(1, 0, 4, Config(), jobs=1, sensor="upscaled")
-    assert result["sensor"] == "upscaled" and result["frames"] == 4 and len(scores) == 1
-    assert "sensor upscaled" in markdown(result).splitlines()[0]
+    result, scores = run_suite(1, 0, 4, Config(), jobs=1, sensor=sensor)
+    assert result["sensor"] == sensor and result["frames"] == 4 and len(scores) == 1
+    assert f"sensor {sensor}" in markdown(result).splitlines()[0]
 
 
 def test_shadows_fall_left_of_a_nearer_surface_as_wide_as_the_disparity_step() -> None:

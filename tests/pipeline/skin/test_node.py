@@ -181,3 +181,17 @@ def test_what_the_border_cuts_beside_the_followed_fist_does_not_replace_it() -> 
     s = run_episode(1, 23, 38, Config().model_dump(mode="json"))
     err = np.asarray(s.err_cm)[28:38]
     assert np.isfinite(err).all() and float(err.max()) < 3.0
+
+
+def test_a_skeleton_hand_with_no_skin_at_it_is_not_held_for_the_hand() -> None:
+    # Suite seed 4, episode 29: the tracker puts a hand on the elbow; the hand goes onto the chest
+    # out of sight (frame 26 on, not a pixel of it shows) and nothing nearer hides it. The skeleton's
+    # other hand joint still agreed with the last skin hand, so for the half second the selector
+    # holds a skeleton hand it was published in 9 of those frames. No skin point lies within a palm
+    # of that joint: it is not seen, and not published.
+    from pipeline.suite import run_episode
+
+    s = run_episode(4, 29, 45, Config().model_dump(mode="json"))
+    assert s.hidden[26:].all() and s.visible[:25].all()
+    assert not s.have[27:].any()  # (frame 26: what the skin branch followed the frame before)
+    assert s.have[:25].all() and float(np.nanmax(np.asarray(s.err_cm)[:25])) < 3.0
