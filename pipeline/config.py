@@ -318,8 +318,9 @@ class FaceConfig(_Model):
     drop_behind: bool = Field(True, description="drop skin on the far side of the person from the robot, "
                               "along the camera's depth: farther than the face + margin, or than the skeleton's "
                               "upper body (its live joints down to the hips) + 10 cm, whichever is farther (the "
-                              "usual mount); mirrored when the robot is farther than the face + margin (a camera "
-                              "behind the person)")
+                              "usual mount; the span the skeleton last showed is kept with its head's track "
+                              "after the skeleton is lost); mirrored when the robot is farther than the face + "
+                              "margin (a camera behind the person)")
     behind_margin_m: float = Field(0.3, ge=0.0, le=5.0, description="how far behind the face skin is still kept")
     detector: DetectorConfig = DetectorConfig()
     head: HeadFinderConfig = HeadFinderConfig()

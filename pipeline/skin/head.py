@@ -107,6 +107,9 @@ class HeadTrack:
     # None: placed, its face not measured yet.
     face_m: np.ndarray | None = None
     looked: bool = False  # was it inside a region searched this frame
+    # The depth span of this person's upper body relative to the head (nearest, farthest), measured
+    # while a healthy skeleton placed it: the body does not vanish with the skeleton.
+    body_dz: tuple[float, float] | None = None
 
 
 class HeadTracks:
@@ -143,6 +146,13 @@ class HeadTracks:
             best.position_m, best.stamp_s, best.hits = p, stamp_s, best.hits + 1
         if source != "shape":
             best.source, best.face_m = source, None  # placed: its face is measured afresh
+
+    def remember_body(self, head_m: np.ndarray, dz: tuple[float, float]) -> None:
+        """The skeleton's upper body spans ``dz`` in depth about its head ``head_m``: keep it with that
+        head's track, for the frames after the skeleton is lost."""
+        for tr in self.tracks:
+            if tr.source != "shape" and dist(tr.position_m, head_m) < SAME_HEAD_M:
+                tr.body_dz = dz
 
     def observe(self, stamp_s: float, pts: np.ndarray, radius_m: float, min_points: int,
                 inside: Callable[[np.ndarray, float], bool]) -> None:

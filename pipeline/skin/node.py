@@ -338,19 +338,26 @@ class SkinNode:
         """The followed person's head, for dropping skin behind the person, with the depth span of
         their upper body: the skeleton's (its tracked joints down to the hips, frozen ones left out:
         leaning towards the robot, the face is well in front of the hands at rest), else the known
-        head nearest the robot (span: the head)."""
+        head nearest the robot, with the span its skeleton last showed about it (a person crouching or
+        leaning keeps their hands at rest well behind the face after the skeleton is lost), else the
+        head alone."""
         if joints is not None and abs(frame.stamp_s - joints.stamp_s) <= cfg.face.head_max_age_s:
             h = joints.get(HEAD)
             if h is not None:
                 live = np.array([j for j in UPPER_BODY if j not in self._frozen_now], dtype=np.int64)
                 z = joints.positions_m[live, 2]
                 z = np.append(z[np.isfinite(z)], h[2])
-                return np.asarray(h), float(z.min()), float(z.max())
+                head = np.asarray(h)
+                self.heads.remember_body(head, (float(z.min() - h[2]), float(z.max() - h[2])))
+                return head, float(z.min()), float(z.max())
         tracks = self.heads.current(frame.stamp_s, cfg.face.head_max_age_s)
         if not tracks:
             return None
         robot = np.asarray(cfg.robot.camera_position_m)
-        p = min(tracks, key=lambda t: dist(t.position_m, robot)).position_m
+        tr = min(tracks, key=lambda t: dist(t.position_m, robot))
+        p = tr.position_m
+        if tr.body_dz is not None:
+            return p, float(p[2] + tr.body_dz[0]), float(p[2] + tr.body_dz[1])
         return p, float(p[2]), float(p[2])
 
     def _search(self, cfg: Config, frame: Frame, faces: FaceBoxes | None, joints: Joints | None,

@@ -195,3 +195,19 @@ def test_a_skeleton_hand_with_no_skin_at_it_is_not_held_for_the_hand() -> None:
     assert s.hidden[26:].all() and s.visible[:25].all()
     assert not s.have[27:].any()  # (frame 26: what the skin branch followed the frame before)
     assert s.have[:25].all() and float(np.nanmax(np.asarray(s.err_cm)[:25])) < 3.0
+
+
+def test_the_body_span_outlives_the_skeleton_for_dropping_skin_behind_the_person() -> None:
+    # Suite seed 4, episode 59: a person crouching, seen from above, rests a hand beside the body 35 cm
+    # behind their face; the skeleton is lost at frame 40. Skin farther than the person is dropped:
+    # with the skeleton, "the person" reaches down to the hips; without it, the face alone was left
+    # (+ 30 cm), the hand was dropped with what lies behind and the other hand followed 50 cm off.
+    # The head's track keeps the span its skeleton last showed.
+    from pipeline.suite import run_episode
+
+    s = run_episode(4, 59, 60, Config().model_dump(mode="json"))
+    assert s.visible.all()
+    err = np.asarray(s.err_cm)
+    assert s.have[:40].all() and float(np.nanmax(err[:40])) < 3.0
+    after = err[42:60]
+    assert np.isfinite(after).sum() >= 16 and float(np.nanmax(after)) < 5.0
