@@ -18,11 +18,15 @@ SENSORS = {
     "colour_noise": "a further colour noise of standard deviation 6 per channel",
     "wide": "a wide-angle lens: the same 640 x 480 with 0.75 x the focal length (394 px, 78 degrees across, "
             "a RealSense-class camera's), rendered so",
+    "clean": "a noise-free sensor, as another renderer would give: no depth or colour noise (depth in whole "
+             "millimetres, colour in 8 bits as before), the scene the same",
     "shadows": "structured-light shadows: no depth where the projector, 7.5 cm to the camera's right, is "
                "hidden by a nearer surface (a band left of every nearer edge, as wide as the disparity step)",
 }
 # Variants that are another camera, not a degraded frame: rendered with this focal length scale.
 FOCAL_SCALE = {"wide": 0.75}
+# ... and with the sensor's noise times this.
+NOISE_SCALE = {"clean": 0.0}
 PROJECTOR_BASELINE_M = 0.075  # a Kinect-class projector-to-camera baseline
 MAX_SHADOW_PX = 96  # wider than any step of disparity between 0.4 m and infinity at VGA
 
@@ -40,7 +44,7 @@ def degrade(frame: Any, sensor: str, rng: np.random.Generator) -> Any:
     import cv2
 
     check(sensor)
-    if sensor == "as_rendered" or sensor in FOCAL_SCALE:  # (a lens is rendered, not applied after)
+    if sensor == "as_rendered" or sensor in FOCAL_SCALE or sensor in NOISE_SCALE:  # rendered so, not applied after
         return frame
     if sensor == "upscaled":
         K = frame.K.copy()

@@ -15,8 +15,9 @@ The same figures are given per drawn condition (``by_condition``), so a failure 
 and per episode (the worst ones are listed in the report). Episodes run in parallel processes.
 
 ``sensor`` degrades every rendered frame before tracking (``SENSORS``), or renders it through another
-lens (``FOCAL_SCALE``): a check of how the rules' constants, set for a Kinect-class sensor, hold on
-a worse or different one; the truth is unchanged (with another lens, rendered through it).
+lens (``FOCAL_SCALE``) or without the sensor's noise (``NOISE_SCALE``): a check of how the rules'
+constants, set for a Kinect-class sensor, hold on a worse or different one; the truth is unchanged
+(with another lens, rendered through it).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ import numpy as np
 
 from pipeline.config import Config, apply_patch
 from pipeline.evaluate import positions, run_jobs
-from pipeline.sensors import FOCAL_SCALE, degrade
+from pipeline.sensors import FOCAL_SCALE, NOISE_SCALE, degrade
 from pipeline.sensors import check as check_sensor
 
 ON_HAND_M = 0.10
@@ -102,7 +103,7 @@ def run_episode(seed: int, index: int, frames: int, config_json: dict[str, Any],
 
     cv2.setNumThreads(1)
     config = validate_config(config_json)
-    ep = Episode(seed, index, resolution, config.source.fps, FOCAL_SCALE.get(sensor, 1.0))
+    ep = Episode(seed, index, resolution, config.source.fps, FOCAL_SCALE.get(sensor, 1.0), NOISE_SCALE.get(sensor, 1.0))
     rendered = [ep.render(i) for i in range(frames)]
     rng = np.random.default_rng([seed, index, 7])
     rec = Recording.from_frames([degrade(f, sensor, rng) for f, _ in rendered])

@@ -258,9 +258,11 @@ class Episode:
     """
 
     def __init__(self, seed: int, index: int, resolution: str = "vga", fps: float = 30.0,
-                 focal_scale: float = 1.0):
+                 focal_scale: float = 1.0, noise_scale: float = 1.0):
         """``focal_scale``: the camera's focal length times this (``render.Renderer``): the same scene,
-        drawn (framed, objects cut by the border) for the default lens, seen through another."""
+        drawn (framed, objects cut by the border) for the default lens, seen through another.
+        ``noise_scale``: the sensor's depth and colour noise times this (0: a noise-free sensor, as
+        another renderer would give), the scene the same."""
         self.seed, self.index, self.fps = seed, index, fps
         rng = np.random.default_rng([seed, index, 1201])
         self.rng = rng
@@ -278,7 +280,8 @@ class Episode:
             camera_roll_deg=float(rng.uniform(-3.0, 3.0)), wall_y_m=wall_y,
             wall_rgb=_rgb(WALLS[rng.integers(len(WALLS))]), floor_rgb=_rgb(FLOORS[rng.integers(len(FLOORS))]),
             light_dir=(float(rng.uniform(-0.6, 0.6)), float(rng.uniform(-0.8, -0.2)), -1.0),
-            depth_noise=float(rng.uniform(0.7, 1.6)), colour_noise=float(rng.uniform(2.0, 5.0)))
+            depth_noise=noise_scale * float(rng.uniform(0.7, 1.6)),
+            colour_noise=noise_scale * float(rng.uniform(2.0, 5.0)))
         self.renderer = Renderer(resolution, seed * 1009 + index, room)
         self.K = self.renderer.K
         self._min_px = MIN_VISIBLE_PX_VGA * (self.renderer.width / 640) ** 2

@@ -64,7 +64,7 @@ def test_an_unknown_sensor_is_refused_before_any_work() -> None:
 
     with pytest.raises(ValueError, match=r"unknown sensor 'kinect2'.*as_rendered"):
         run_suite(1, 0, 3, Config(), sensor="kinect2")
-    assert set(SENSORS) == {"as_rendered", "upscaled", "depth_noise", "depth_holes", "colour_noise", "wide",
+    assert set(SENSORS) == {"as_rendered", "upscaled", "depth_noise", "depth_holes", "colour_noise", "wide", "clean",
                             "shadows"}
 
 
@@ -128,3 +128,21 @@ def test_the_default_lens_renders_the_frames_as_before() -> None:
     a, _ = Episode(0, 3).render(5)
     b, _ = Episode(0, 3, focal_scale=1.0).render(5)
     assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth_mm, b.depth_mm) and np.array_equal(a.K, b.K)
+
+
+def test_a_clean_sensor_renders_the_same_scene_without_noise() -> None:
+    from pipeline.sensors import NOISE_SCALE
+
+    a, b = Episode(1, 21), Episode(1, 21, noise_scale=NOISE_SCALE["clean"])
+    assert a.conditions == b.conditions and a.robot_c == b.robot_c
+    f, t = a.render(10)
+    c, tc = b.render(10)
+    assert np.allclose(tc.hands, t.hands, equal_nan=True) and tc.hand_px == t.hand_px
+    # Noise-free: a row of the back wall is smooth where the default sensor's is not.
+    both = (f.depth_mm > 0) & (c.depth_mm > 0)
+    d = np.abs(c.depth_mm.astype(np.int32) - f.depth_mm.astype(np.int32))[both]
+    assert 0 < float(np.median(d)) < 40
+    row = c.depth_mm[40, 100:540].astype(np.float64)
+    noisy = f.depth_mm[40, 100:540].astype(np.float64)
+    assert np.median(np.abs(np.diff(row, 2))) < 0.5 * np.median(np.abs(np.diff(noisy, 2)))
+    assert degrade(c, "clean", np.random.default_rng(0)) is c
