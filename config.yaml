@@ -95,6 +95,7 @@ skin:
     min_points: 30          # cluster sizes count sampled points (see stride)
     max_points: 50000       # a region is not yet a hand: see hand: below
   palm_offset_m: 0.025      # palm centre lies this far behind the visible skin, along the ray
+  depth_noise: auto         # the depth noise against the Kinect-class model (1: as it, 0: none); auto: measured
 
 face:
   remove_near_head: true    # drop skin points within radius_m of the /head joint (or the last face seen)

@@ -279,6 +279,10 @@ class SkinConfig(_Model):
     palm_offset_m: float = Field(
         0.025, ge=0.0, le=0.1, description="palm centre lies this far behind the visible skin, along the ray"
     )
+    depth_noise: Literal["auto"] | Annotated[float, Field(ge=0.0, le=5.0)] = Field(
+        "auto", description="the depth sensor's noise against the Kinect-class model the shape rules take "
+        "off (1: as that model, 0: none): auto measures it on the depth images (every half second, the "
+        "median of the last five)")
 
 
 class DetectorConfig(_Model):

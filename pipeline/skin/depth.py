@@ -101,3 +101,37 @@ def hidden_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> str | Non
         return None
     gap = z - float(np.median(valid[nearer])) / 1000.0
     return f"behind a surface {gap * 100:.0f} cm nearer"
+
+
+# The sensor's depth noise, measured on the image itself against the Kinect-class model the shape
+# rules use (``hypotheses.depth_sigma_m``): on a smooth surface (the room's walls and floor fill most
+# of a frame) the second difference along a row, NOISE_LAG_PX apart (wider than a structured-light
+# sensor's noise is correlated), is noise alone: for independent noise its standard deviation is
+# sqrt(6) sigma. Every NOISE_ROW_STEP-th row; a step larger than NOISE_EDGE_SIGMAS model sigmas
+# (and NOISE_EDGE_MM) is an edge between surfaces, not noise. A robust ratio: the median of
+# |second difference| / (sqrt(6) model sigma), over the median of |N(0, 1)|.
+NOISE_LAG_PX = 4
+NOISE_ROW_STEP = 8
+NOISE_EDGE_MM = 40.0
+NOISE_EDGE_SIGMAS = 12.0
+NOISE_MIN_SAMPLES = 500
+MAD_NORMAL = 0.6745
+
+
+def noise_scale(depth_mm: np.ndarray) -> float | None:
+    """The depth noise of this image against the Kinect-class model (1: as the model, 0: none),
+    or None when too little of the image has depth to tell."""
+    rows = depth_mm[::NOISE_ROW_STEP].astype(np.float32)
+    lag = NOISE_LAG_PX
+    if rows.shape[1] <= 2 * lag:
+        return None
+    a, b, c = rows[:, : -2 * lag], rows[:, lag:-lag], rows[:, 2 * lag:]
+    ok = (a > 0) & (b > 0) & (c > 0)
+    d2 = np.abs(a - 2.0 * b + c)[ok]
+    z = b[ok] * np.float32(0.001)
+    sigma_mm = np.float32(1000.0) * (np.float32(0.0012) + np.float32(0.0019) * np.maximum(z - np.float32(0.4), 0) ** 2)
+    smooth = d2 < np.maximum(np.float32(NOISE_EDGE_MM), np.float32(NOISE_EDGE_SIGMAS) * sigma_mm)
+    if int(np.count_nonzero(smooth)) < NOISE_MIN_SAMPLES:
+        return None
+    r = d2[smooth] / (np.float32(np.sqrt(6.0)) * sigma_mm[smooth])
+    return float(np.median(r)) / MAD_NORMAL

@@ -34,7 +34,9 @@ A skin region (a Euclidean cluster of skin points) is not yet a hand:
 
 Assumptions, stated where they are used: an adult hand (4-24 cm long, at most 17 cm wide), the
 Kinect-class depth noise model (standard deviation 1.2 mm + 1.9 mm x (z - 0.4 m)^2, Nguyen et al.
-2012), and points sampled on the stride grid of the depth band. All work is vectorised per region;
+2012) scaled by ``noise``, the sensor's own noise against it (measured on its images by the skin
+node, ``depth.noise_scale``: a noise-free sensor has none to take off), and points sampled on the
+stride grid of the depth band. All work is vectorised per region;
 a frame has a handful of regions.
 """
 
@@ -82,9 +84,10 @@ PATCHY_DETAIL = ("patchy: much of the surface at its depth in its box is not ski
 PIECE_DETAIL = "it goes on at both ends (no free end): only a healthy skeleton hand can vouch for it"
 
 
-def depth_sigma_m(z_m: float) -> float:
-    """Kinect-class depth noise (standard deviation) at ``z_m``."""
-    return 0.0012 + 0.0019 * max(z_m - 0.4, 0.0) ** 2
+def depth_sigma_m(z_m: float, noise: float = 1.0) -> float:
+    """Kinect-class depth noise (standard deviation) at ``z_m``, times ``noise`` (the sensor's own
+    against that model: ``depth.noise_scale``; 0 for a noise-free one)."""
+    return noise * (0.0012 + 0.0019 * max(z_m - 0.4, 0.0) ** 2)
 
 
 @dataclass
@@ -171,18 +174,18 @@ def robust_extent(a: np.ndarray) -> np.ndarray:
     return part[k95] - part[k5]
 
 
-def thickness(sd: np.ndarray, z_m: float) -> float:
+def thickness(sd: np.ndarray, z_m: float, noise: float = 1.0) -> float:
     """Spread across the thinnest axis with the sensor's depth noise taken off."""
-    return float(np.sqrt(max(sd[2] ** 2 - depth_sigma_m(z_m) ** 2, 0.0)))
+    return float(np.sqrt(max(sd[2] ** 2 - depth_sigma_m(z_m, noise) ** 2, 0.0)))
 
 
-def is_flat(size: np.ndarray, sd: np.ndarray, z_m: float, cfg: HandConfig) -> bool:
+def is_flat(size: np.ndarray, sd: np.ndarray, z_m: float, cfg: HandConfig, noise: float = 1.0) -> bool:
     """A surface that is wide and, for its width, has no thickness: a box face, a sheet, a wall.
     An open palm is flat too, but never wider than ``FLAT_MIN_WIDTH_M``: below that nothing is judged."""
     width_sd = float(sd[1])
     if size[1] < FLAT_MIN_WIDTH_M or width_sd <= 0:
         return False
-    return thickness(sd, z_m) < cfg.flat_ratio * width_sd
+    return thickness(sd, z_m, noise) < cfg.flat_ratio * width_sd
 
 
 PLANES_SHARE = 0.85  # two planes this much of a wide candidate's points lie on: the faces of a box
@@ -225,12 +228,12 @@ def _on(p: np.ndarray, plane: Plane | None, tol: float) -> np.ndarray:
     return np.abs((p - plane[0]) @ plane[1]) < tol
 
 
-def _box_tol(z_m: float) -> float:
-    return max(2.5 * depth_sigma_m(z_m), 0.005)
+def _box_tol(z_m: float, noise: float = 1.0) -> float:
+    return max(2.5 * depth_sigma_m(z_m, noise), 0.005)
 
 
 def box_planes(p: np.ndarray, z_m: float, most: int = 2, square: bool = False,
-               share: float = PLANES_SHARE) -> list[Plane] | None:
+               share: float = PLANES_SHARE, noise: float = 1.0) -> list[Plane] | None:
     """The planes (at most ``most``) that hold at least ``share`` of ``p`` (nearly all unless told),
     within the sensor's noise: the faces of a box seen at a corner; None when they do not (a fist or
     a palm is curved: each plane holds a band of it), or where the sensor's noise is too large
@@ -238,7 +241,7 @@ def box_planes(p: np.ndarray, z_m: float, most: int = 2, square: bool = False,
     first is the best one at right angles (90 +- 20 degrees) to those found, and the search ends
     where there is none (a torso or a skin-coloured shirt can be held by a few planes too, but not
     by faces at right angles)."""
-    tol = _box_tol(z_m)
+    tol = _box_tol(z_m, noise)
     if p.shape[0] < 30 or tol > BOX_MAX_TOL_M:
         return None
     q = p.astype(np.float64)
@@ -261,15 +264,15 @@ def box_planes(p: np.ndarray, z_m: float, most: int = 2, square: bool = False,
     return planes if held >= share * q.shape[0] else None
 
 
-def is_box(p: np.ndarray, z_m: float) -> bool:
+def is_box(p: np.ndarray, z_m: float, noise: float = 1.0) -> bool:
     """Do one or two planes hold nearly all of ``p`` (``box_planes``)? Judged only on candidates
     wider than a palm (``FLAT_MIN_WIDTH_M``), as flatness is."""
-    return box_planes(p, z_m) is not None
+    return box_planes(p, z_m, noise=noise) is not None
 
 
-def on_planes(p: np.ndarray, planes: list[Plane], z_m: float) -> float:
+def on_planes(p: np.ndarray, planes: list[Plane], z_m: float, noise: float = 1.0) -> float:
     """The share of ``p`` that lies on any of ``planes`` (within the sensor's noise at ``z_m``)."""
-    tol = _box_tol(z_m)
+    tol = _box_tol(z_m, noise)
     q = p.astype(np.float64)
     on = np.zeros(q.shape[0], dtype=bool)
     for pl in planes:
@@ -604,7 +607,7 @@ def image_across_m(p: np.ndarray) -> float:
 
 def _hypothesis(idx: np.ndarray, pts: np.ndarray, u: np.ndarray, v: np.ndarray, shape: tuple[int, int],
                 region: int, extremity: bool, cfg: HandConfig, offset_m: float,
-                band_m: tuple[float, float] = (0.0, np.inf)) -> Hypothesis:
+                band_m: tuple[float, float] = (0.0, np.inf), noise: float = 1.0) -> Hypothesis:
     p = pts[idx]
     size, _, sd = principal(p)
     surface = np.median(p, axis=0).astype(np.float64)
@@ -617,11 +620,11 @@ def _hypothesis(idx: np.ndarray, pts: np.ndarray, u: np.ndarray, v: np.ndarray, 
     zs = p[:, 2]
     cut = cut or float(zs.max()) >= band_m[1] - BAND_CUT_M or float(zs.min()) <= band_m[0] + BAND_CUT_M
     z = float(surface[2])
-    hyp = Hypothesis(idx, palm_centre(surface, offset_m), z, size, thickness(sd, z), float(sd[1]), bbox, bool(cut),
-                     extremity, region, excess_var_m2=float(sd[2] ** 2 - depth_sigma_m(z) ** 2))
-    if is_flat(size, sd, z, cfg):
+    hyp = Hypothesis(idx, palm_centre(surface, offset_m), z, size, thickness(sd, z, noise), float(sd[1]), bbox,
+                     bool(cut), extremity, region, excess_var_m2=float(sd[2] ** 2 - depth_sigma_m(z, noise) ** 2))
+    if is_flat(size, sd, z, cfg, noise):
         hyp.reason, hyp.detail = "flat", f"{100 * hyp.thickness_m:.1f} cm thick over {100 * size[1]:.0f} cm"
-    elif size[1] >= FLAT_MIN_WIDTH_M and size[0] <= cfg.max_size_m and is_box(p, z):
+    elif size[1] >= FLAT_MIN_WIDTH_M and size[0] <= cfg.max_size_m and is_box(p, z, noise):
         hyp.reason, hyp.detail = "flat", f"{PLANES_SHARE:.0%} of it on one or two planes: the faces of a box"
     elif size[0] < cfg.min_size_m or size[1] < cfg.min_width_m:
         hyp.reason, hyp.detail = "too small", f"{100 * size[0]:.0f} x {100 * size[1]:.0f} cm"
@@ -699,7 +702,7 @@ def _embedded_fn(g: GoesOn | None, sel: np.ndarray,
 def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
                continues: Callable[[np.ndarray], GoesOn | np.ndarray], shape: tuple[int, int], cfg: HandConfig,
                offset_m: float, band_m: tuple[float, float] = (0.0, np.inf),
-               coverage: Callable[[np.ndarray], float] | None = None) -> list[Hypothesis]:
+               coverage: Callable[[np.ndarray], float] | None = None, noise: float = 1.0) -> list[Hypothesis]:
     """Every region's candidates. ``continues(idx)`` says, for the points ``idx``, where the region
     goes on beyond what was seen (attached to a non-skin surface, or on the image or search-region
     border: a ``GoesOn``, or plain flags when the direction is unknown); it is asked only for
@@ -714,7 +717,7 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
     assert cl.voxel_of_point is not None and cl.voxel_label is not None
     for k in range(cl.count):
         idx = np.flatnonzero(cl.labels == k)
-        whole = _hypothesis(idx, pts, u, v, shape, k, False, cfg, offset_m, band_m)
+        whole = _hypothesis(idx, pts, u, v, shape, k, False, cfg, offset_m, band_m, noise)
         if whole.size[0] <= cfg.max_size_m:
             long_cut = whole.reason is None and whole.size[0] > CUT_MAX * cfg.max_size_m
             piece = whole.reason is None and whole.size[0] >= PIECE_MIN_M
@@ -757,7 +760,7 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
             sel = idx[in_tip]
             if sel.size < 8:
                 continue
-            hyp = _hypothesis(sel, pts, u, v, shape, k, True, cfg, offset_m, band_m)
+            hyp = _hypothesis(sel, pts, u, v, shape, k, True, cfg, offset_m, band_m, noise)
             rest = idx[~in_tip]
             if hyp.reason is None and rest.size:
                 surface = open_palm_surface(pts[sel], pts[rest].astype(np.float64).mean(axis=0))
@@ -785,7 +788,7 @@ SPLIT_REACH_M = 0.05  # a region comes this near a healthy skeleton's hand joint
 def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
                     hands: list[np.ndarray], shape: tuple[int, int], cfg: HandConfig, offset_m: float,
                     band_m: tuple[float, float] = (0.0, np.inf), robot_m: np.ndarray | None = None,
-                    shoulders: Sequence[np.ndarray] = ()) -> list[Hypothesis]:
+                    shoulders: Sequence[np.ndarray] = (), noise: float = 1.0) -> list[Hypothesis]:
     """Where a healthy skeleton puts a hand that no candidate stands for, the skin region that
     reaches it (a hand merged with a skin-coloured sleeve or thigh into one region with no free
     end) is split there: its points within half a hand's length of the joint are a candidate. The
@@ -816,7 +819,7 @@ def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: n
         region = label if label >= 0 else cl.count + len(out)
         if sel.size < 8:
             continue
-        hyp = _hypothesis(sel, pts, u, v, shape, region, True, cfg, offset_m, band_m)
+        hyp = _hypothesis(sel, pts, u, v, shape, region, True, cfg, offset_m, band_m, noise)
         if hyp.reason == "too big" and hyp.cut and hyp.size[0] <= cfg.max_size_m and hyp.size[1] <= cfg.max_width_m:
             # Cut by the border but no longer than a hand, where the skeleton puts one: the fingers are
             # what is cut off, not more arm.
@@ -830,9 +833,9 @@ def skeleton_splits(hyps: list[Hypothesis], pts: np.ndarray, u: np.ndarray, v: n
             hyp.detail = "split from a larger region at the skeleton's hand"
         whole = pts[cl.labels == label] if label >= 0 and hyp.reason is None else None
         # Judged, as flatness is, only on a region wider than a palm (a fist is never three planes' worth).
-        planes = (box_planes(whole, hyp.surface_z, BOX_FACES, square=True, share=BOX_REGION_SHARE)
+        planes = (box_planes(whole, hyp.surface_z, BOX_FACES, square=True, share=BOX_REGION_SHARE, noise=noise)
                   if whole is not None and principal(whole)[0][1] >= FLAT_MIN_WIDTH_M else None)
-        if planes is not None and on_planes(pts[sel], planes, hyp.surface_z) >= PLANES_SHARE:
+        if planes is not None and on_planes(pts[sel], planes, hyp.surface_z, noise) >= PLANES_SHARE:
             # The region is a box and the piece lies on its faces: a hand hidden behind the box, where
             # the skeleton still puts it, is not the box. A fist on the box stands off its faces; an
             # open hand laid flat on one does not, and is lost with it (the skeleton's other hand wins).

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
@@ -18,7 +19,7 @@ from pipeline.skin.adaptive import ThresholdTuner
 from pipeline.skin.calibrate import PersonCalibrator, face_pixels, model_of
 from pipeline.skin.clusters import euclidean_clusters
 from pipeline.skin.colour import PersonModel, balance, person_mask, skin_mask, white_balance_gains
-from pipeline.skin.depth import back_project, depth_candidates, hidden_at, pixels_at
+from pipeline.skin.depth import back_project, depth_candidates, hidden_at, noise_scale, pixels_at
 from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, head_shape
@@ -141,6 +142,8 @@ def _vouches(arms: Arms, hyps: list[Hypothesis], p: np.ndarray) -> bool:
 
 
 CAST_KEEP = 0.5  # the cast stays off until the raw pixels pass this share of the skin the balanced ones do
+NOISE_EVERY_S = 0.5  # the depth noise is measured this often (it is the sensor's: it changes slowly if at all)
+NOISE_KEEP = 5  # ... and the median of this many measurements used
 # A skeleton hand joint (the palm centre) is seen as skin when a skin point of the search lies within
 # this of it: half a palm's length (the finger roots lie 4-5 cm from its centre) and the tracker's error.
 SEEN_SKIN_M = 0.06
@@ -214,6 +217,11 @@ class SkinNode:
         # The followed hand's length when last seen whole (not cut), with its track: a candidate the
         # border cuts where that hand is predicted, no longer than it was, is that hand, not an arm.
         self._whole_len: tuple[int | None, float] | None = None
+        # The depth sensor's noise against the Kinect-class model (``skin.depth_noise: auto``): the
+        # last few measurements (``depth.noise_scale``, every NOISE_EVERY_S) and when the last was taken.
+        self._noise_seen: deque[float] = deque(maxlen=NOISE_KEEP)
+        self._noise_t: float | None = None
+        self._noise = 1.0  # this frame's
 
     def open(self) -> None:
         self.waiting_reason = None
@@ -225,11 +233,27 @@ class SkinNode:
         self.heads.reset()
         self.calibrator.reset()
         self.cast_off = False
+        self._noise_seen.clear()
+        self._noise_t = None
 
     def close(self) -> None:
         pass
 
     # -- inputs -------------------------------------------------------------------------------
+
+    def _depth_noise(self, cfg: Config, frame: Frame) -> float:
+        """The depth noise the shape rules take off, against the Kinect-class model: the configured
+        value, or (auto) the median of the last measurements on this sensor's images; the model
+        itself (1) until one is made."""
+        if cfg.skin.depth_noise != "auto":
+            return float(cfg.skin.depth_noise)
+        t = self._noise_t
+        if t is None or not 0.0 <= frame.stamp_s - t < NOISE_EVERY_S:  # (a replay that loops goes back)
+            self._noise_t = frame.stamp_s
+            measured = noise_scale(frame.depth_mm)
+            if measured is not None:
+                self._noise_seen.append(measured)
+        return float(np.median(self._noise_seen)) if self._noise_seen else 1.0
 
     def _fresh_faces(self, cfg: Config, frame: Frame, faces: FaceBoxes | None) -> FaceBoxes | None:
         if faces is None or not cfg.face.detector.enabled:
@@ -487,11 +511,11 @@ class SkinNode:
             return skin_cover(su[idx], sv[idx], sz[idx], u, v, z, is_skin)
 
         hyps = hypotheses(pts, su, sv, cl, continues, frame.shape, cfg.hand, sc.palm_offset_m,
-                          (sc.depth.near_m, sc.depth.far_m), coverage)
+                          (sc.depth.near_m, sc.depth.far_m), coverage, self._noise)
         if arms is not None:
             hyps += skeleton_splits(hyps, pts, su, sv, cl, arms.hands, frame.shape, cfg.hand, sc.palm_offset_m,
                                     (sc.depth.near_m, sc.depth.far_m), np.asarray(cfg.robot.camera_position_m),
-                                    [c[0] for c in arms.chains])
+                                    [c[0] for c in arms.chains], self._noise)
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
         leads_into(hyps, pts, su, sv, cl, stride, None if arms is None else partial(_vouches, arms, hyps))
 
@@ -634,6 +658,7 @@ class SkinNode:
                 faces: FaceBoxes | None = None) -> SkinResult:
         tc = cfg.track
         faces = self._fresh_faces(cfg, frame, faces)
+        self._noise = self._depth_noise(cfg, frame)
         self._update_heads(cfg, frame, joints, faces)
         arms = self._arms(cfg, frame, joints)
         if tc.kalman:

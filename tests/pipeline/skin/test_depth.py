@@ -52,3 +52,23 @@ def test_a_point_behind_a_nearer_surface_or_outside_the_image_is_hidden() -> Non
     assert hidden_at(d3, K, np.array([0.0, 0.0, 1.8])) is None
     # No depth there: no evidence either way.
     assert hidden_at(np.zeros_like(d), K, np.array([0.0, 0.0, 1.8])) is None
+
+
+def test_the_depth_noise_is_measured_on_the_image_itself() -> None:
+    from pipeline.skin.depth import noise_scale
+    from pipeline.sources.episodes import Episode
+
+    # The suite's sensors: 0.7-1.6 x the Kinect-class model, per episode; and a noise-free one.
+    for index in (1, 4):
+        ep = Episode(1, index)
+        f, _ = ep.render(10)
+        drawn = ep.renderer.room.depth_noise
+        measured = noise_scale(f.depth_mm)
+        assert measured is not None and abs(measured - drawn) < 0.15 * drawn
+        clean, _ = Episode(1, index, noise_scale=0.0).render(10)
+        assert noise_scale(clean.depth_mm) is not None and noise_scale(clean.depth_mm) < 0.05  # type: ignore[operator]
+    # Edges between surfaces are not noise: a step image with no noise measures none.
+    step = np.full((240, 320), 1500, np.uint16)
+    step[:, 160:] = 2500
+    assert noise_scale(step) == 0.0
+    assert noise_scale(np.zeros((240, 320), np.uint16)) is None  # nothing to measure on

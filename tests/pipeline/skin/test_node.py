@@ -211,3 +211,22 @@ def test_the_body_span_outlives_the_skeleton_for_dropping_skin_behind_the_person
     assert s.have[:40].all() and float(np.nanmax(err[:40])) < 3.0
     after = err[42:60]
     assert np.isfinite(after).sum() >= 16 and float(np.nanmax(after)) < 5.0
+
+
+def test_the_shape_rules_take_off_the_depth_noise_this_sensor_has() -> None:
+    # auto: measured on the sensor's own images (a noise-free one: none to take off); a number: that.
+    from pipeline.sources.episodes import Episode
+
+    frames = [Episode(1, 4, noise_scale=0.0).render(i)[0] for i in range(3)]
+    node = SkinNode()
+    for f in frames:
+        node.process(Config(), f)
+    assert node._noise < 0.05
+    fixed = apply_patch(Config(), {"skin": {"depth_noise": 1.0}})
+    node = SkinNode()
+    node.process(fixed, frames[0])
+    assert node._noise == 1.0
+    with pytest.raises(ValueError):
+        apply_patch(Config(), {"skin": {"depth_noise": -0.5}})
+    with pytest.raises(ValueError):
+        apply_patch(Config(), {"skin": {"depth_noise": "kinect"}})
