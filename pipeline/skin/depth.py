@@ -107,11 +107,11 @@ def hidden_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> str | Non
 # rules use (``hypotheses.depth_sigma_m``): on a smooth surface (the room's walls and floor fill most
 # of a frame) the second difference along a row, NOISE_LAG_PX apart (wider than a structured-light
 # sensor's noise is correlated), is noise alone: for independent noise its standard deviation is
-# sqrt(6) sigma. Every NOISE_ROW_STEP-th row; a step larger than NOISE_EDGE_SIGMAS model sigmas
-# (and NOISE_EDGE_MM) is an edge between surfaces, not noise. A robust ratio: the median of
-# |second difference| / (sqrt(6) model sigma), over the median of |N(0, 1)|.
+# sqrt(6) sigma. Every NOISE_ROW_STEP-th row, every other column (0.1 ms a VGA image); a step larger
+# than NOISE_EDGE_SIGMAS model sigmas (and NOISE_EDGE_MM) is an edge between surfaces, not noise. A
+# robust ratio: the median of |second difference| / (sqrt(6) model sigma), over the median of |N(0, 1)|.
 NOISE_LAG_PX = 4
-NOISE_ROW_STEP = 8
+NOISE_ROW_STEP = 16
 NOISE_EDGE_MM = 40.0
 NOISE_EDGE_SIGMAS = 12.0
 NOISE_MIN_SAMPLES = 500
@@ -125,7 +125,8 @@ def noise_scale(depth_mm: np.ndarray) -> float | None:
     lag = NOISE_LAG_PX
     if rows.shape[1] <= 2 * lag:
         return None
-    a, b, c = rows[:, : -2 * lag], rows[:, lag:-lag], rows[:, 2 * lag:]
+    # Every other column: the middle of each triple (its neighbours lag pixels either side).
+    a, b, c = rows[:, : -2 * lag:2], rows[:, lag:-lag:2], rows[:, 2 * lag::2]
     ok = (a > 0) & (b > 0) & (c > 0)
     d2 = np.abs(a - 2.0 * b + c)[ok]
     z = b[ok] * np.float32(0.001)
