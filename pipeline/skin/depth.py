@@ -106,11 +106,13 @@ def hidden_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> str | Non
 # The sensor's depth noise, measured on the image itself against the Kinect-class model the shape
 # rules use (``hypotheses.depth_sigma_m``): on a smooth surface (the room's walls and floor fill most
 # of a frame) the second difference along a row, NOISE_LAG_PX apart (wider than a structured-light
-# sensor's noise is correlated), is noise alone: for independent noise its standard deviation is
+# sensor's noise is correlated: noise blurred over 9 x 9 pixels, as block matching does, measures 0.91
+# of itself at 8 px and 0.55 at 4; the curvature of a person or a box adds up to 17 % at 8 px on the
+# suite's frames), is noise alone: for independent noise its standard deviation is
 # sqrt(6) sigma. Every NOISE_ROW_STEP-th row, every other column (0.1 ms a VGA image); a step larger
 # than NOISE_EDGE_SIGMAS model sigmas (and NOISE_EDGE_MM) is an edge between surfaces, not noise. A
 # robust ratio: the median of |second difference| / (sqrt(6) model sigma), over the median of |N(0, 1)|.
-NOISE_LAG_PX = 4
+NOISE_LAG_PX = 8
 NOISE_ROW_STEP = 16
 NOISE_EDGE_MM = 40.0
 NOISE_EDGE_SIGMAS = 12.0

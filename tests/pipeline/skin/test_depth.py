@@ -67,6 +67,17 @@ def test_the_depth_noise_is_measured_on_the_image_itself() -> None:
         assert measured is not None and abs(measured - drawn) < 0.15 * drawn
         clean, _ = Episode(1, index, noise_scale=0.0).render(10)
         assert noise_scale(clean.depth_mm) is not None and noise_scale(clean.depth_mm) < 0.05  # type: ignore[operator]
+    # A structured-light sensor's noise is correlated over its matching window (9 x 9 pixels): the
+    # measurement looks far enough apart to see most of it.
+    import cv2
+
+    clean, _ = Episode(2, 1, noise_scale=0.0).render(30)
+    z = clean.depth_mm.astype(np.float32) / 1000.0
+    blurred = cv2.blur(np.random.default_rng(0).standard_normal(z.shape).astype(np.float32), (9, 9))
+    sigma_mm = 1000.0 * (0.0012 + 0.0019 * np.maximum(z - 0.4, 0.0) ** 2)
+    noisy = np.where(clean.depth_mm > 0, np.round(clean.depth_mm + blurred / blurred.std() * sigma_mm), 0)
+    measured = noise_scale(noisy.astype(np.uint16))
+    assert measured is not None and 0.8 < measured < 1.15
     # Edges between surfaces are not noise: a step image with no noise measures none.
     step = np.full((240, 320), 1500, np.uint16)
     step[:, 160:] = 2500
