@@ -281,8 +281,8 @@ class SkinConfig(_Model):
     )
     depth_noise: Literal["auto"] | Annotated[float, Field(ge=0.0, le=5.0)] = Field(
         "auto", description="the depth sensor's noise against the Kinect-class model the shape rules take "
-        "off (1: as that model, 0: none): auto measures it on the depth images (every half second, the "
-        "median of the last five)")
+        "off, a number from 0 to 5 (1: as that model, 0: none), or auto: measured on the depth images (every "
+        "half second, the median of the last five)")
 
 
 class DetectorConfig(_Model):
