@@ -126,6 +126,9 @@ class SkinResult:
     # The light's colour cast was taken off for this frame's colour test (``skin.cast_fallback``:
     # a whole-frame search found no skin without it).
     cast_off: bool = False
+    # The depth noise the shape rules took off, against the Kinect-class model (``skin.depth_noise``:
+    # measured on the sensor's images, or configured).
+    depth_noise: float = 1.0
 
 
 @dataclass(frozen=True)

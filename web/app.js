@@ -102,7 +102,8 @@ async function onView(v) {
   wrap.dataset.joints = Object.keys(v.overlays.joints).length;
   const rejected = cands.filter((c) => c.status === "rejected").length;
   $("view-info").textContent = `frame ${v.seq} · ${cands.length} hand candidates, ${rejected} rejected` +
-    (v.overlays.cast_off ? " · light's colour cast taken off (nothing passed the colour test without)" : "");
+    (v.overlays.cast_off ? " · light's colour cast taken off (nothing passed the colour test without)" : "") +
+    (v.overlays.depth_noise !== undefined ? ` · depth noise ${v.overlays.depth_noise.toFixed(2)} x the Kinect model` : "");
   candidateTable(cands);
 }
 

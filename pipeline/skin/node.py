@@ -702,7 +702,7 @@ class SkinNode:
         # Read only where no skin hand was found: not looked for otherwise.
         hidden = self._hidden_hands(cfg, frame, joints, s) if res.object_m is None else ()
         return dataclasses.replace(res, filtered_m=filtered, covariance_m2=cov, velocity_m_s=vel, searched_px=searched,
-                                   hidden_hands_m=hidden, cast_off=self._cast(cfg))
+                                   hidden_hands_m=hidden, cast_off=self._cast(cfg), depth_noise=round(self._noise, 3))
 
     @staticmethod
     def _hidden_hands(cfg: Config, frame: Frame, joints: Joints | None, s: _Search) -> tuple[Vec3, ...]:

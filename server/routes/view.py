@@ -70,6 +70,7 @@ def build_view(cfg: Config, frame: Frame, skin: SkinResult | None, joints: Joint
                             for cand in skin.candidates]
         ov["roi"] = [round(c * scale, 1) for c in skin.roi_px] if skin.roi_px else None
         ov["cast_off"] = skin.cast_off
+        ov["depth_noise"] = skin.depth_noise
         ov["skin"] = _project(skin.object_m, K, scale)
         if cfg.face.remove_near_head:
             for hd in skin.heads_m:

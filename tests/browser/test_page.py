@@ -54,6 +54,10 @@ def test_page_shows_tracking_live_view_overlays_and_nodes(server: ServerProcess,
     expect(wrap).not_to_have_attribute("data-seq", seq or "", timeout=3_000)  # the image updates
     assert int(wrap.get_attribute("data-clusters") or 0) >= 1  # skin clusters drawn
     assert int(wrap.get_attribute("data-joints") or 0) == 15  # the skeleton drawn
+    # The depth noise the shape rules take off, as measured on the synthetic sensor (the model's own).
+    expect(page.locator("#view-info")).to_contain_text("depth noise", timeout=3_000)
+    noise = float(page.locator("#view-info").inner_text().split("depth noise ")[1].split(" ")[0])
+    assert 0.7 < noise < 1.4
     # The canvas really holds an image: not one flat colour.
     spread = page.evaluate("""() => { const c = document.getElementById('view');
         const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;

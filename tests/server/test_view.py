@@ -30,3 +30,10 @@ def test_the_mask_takes_the_cast_off_where_the_skin_branch_did() -> None:
     assert _mask_share(raw) < 0.001
     assert _mask_share(cast) > 0.005
     assert cast["overlays"]["cast_off"] is True and raw["overlays"]["cast_off"] is False
+
+
+def test_the_view_says_what_depth_noise_the_shape_rules_took_off() -> None:
+    frame, _ = Episode(0, 179).render(0)
+    v = build_view(Config(), frame, SkinResult(frame.seq, frame.stamp_s, None, depth_noise=0.42), None, None, None,
+                   None, 320)
+    assert v["overlays"]["depth_noise"] == 0.42
