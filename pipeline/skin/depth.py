@@ -112,6 +112,11 @@ def hidden_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> str | Non
 # sqrt(6) sigma. Every NOISE_ROW_STEP-th row, every other column (0.1 ms a VGA image); a step larger
 # than NOISE_EDGE_SIGMAS model sigmas (and NOISE_EDGE_MM) is an edge between surfaces, not noise. A
 # robust ratio: the median of |second difference| / (sqrt(6) model sigma), over the median of |N(0, 1)|.
+# The Kinect-class depth noise model (standard deviation A + B (z - Z0)^2 metres, Nguyen et al. 2012)
+# that the shape rules take off (``hypotheses.depth_sigma_m``) and the measurement is scaled against.
+KINECT_SIGMA_A_M = 0.0012
+KINECT_SIGMA_B_M = 0.0019
+KINECT_SIGMA_Z0_M = 0.4
 NOISE_LAG_PX = 8
 NOISE_ROW_STEP = 16
 NOISE_EDGE_MM = 40.0
@@ -132,7 +137,8 @@ def noise_scale(depth_mm: np.ndarray) -> float | None:
     ok = (a > 0) & (b > 0) & (c > 0)
     d2 = np.abs(a - 2.0 * b + c)[ok]
     z = b[ok] * np.float32(0.001)
-    sigma_mm = np.float32(1000.0) * (np.float32(0.0012) + np.float32(0.0019) * np.maximum(z - np.float32(0.4), 0) ** 2)
+    sigma_mm = np.float32(1000.0) * (np.float32(KINECT_SIGMA_A_M) + np.float32(KINECT_SIGMA_B_M)
+                                     * np.maximum(z - np.float32(KINECT_SIGMA_Z0_M), 0) ** 2)
     smooth = d2 < np.maximum(np.float32(NOISE_EDGE_MM), np.float32(NOISE_EDGE_SIGMAS) * sigma_mm)
     if int(np.count_nonzero(smooth)) < NOISE_MIN_SAMPLES:
         return None

@@ -53,6 +53,7 @@ from scipy.sparse.csgraph import dijkstra
 from pipeline.config import HandConfig
 from pipeline.geometry import dist
 from pipeline.skin.clusters import Clusters
+from pipeline.skin.depth import KINECT_SIGMA_A_M, KINECT_SIGMA_B_M, KINECT_SIGMA_Z0_M
 
 MAX_TIPS = 4
 BAND_CUT_M = 0.03  # this near the depth band's limits, a candidate is cut by the band
@@ -87,7 +88,7 @@ PIECE_DETAIL = "it goes on at both ends (no free end): only a healthy skeleton h
 def depth_sigma_m(z_m: float, noise: float = 1.0) -> float:
     """Kinect-class depth noise (standard deviation) at ``z_m``, times ``noise`` (the sensor's own
     against that model: ``depth.noise_scale``; 0 for a noise-free one)."""
-    return noise * (0.0012 + 0.0019 * max(z_m - 0.4, 0.0) ** 2)
+    return noise * (KINECT_SIGMA_A_M + KINECT_SIGMA_B_M * max(z_m - KINECT_SIGMA_Z0_M, 0.0) ** 2)
 
 
 @dataclass
