@@ -73,11 +73,24 @@ def episode_rows(args: tuple[int, int, int]) -> list[dict[str, Any]]:
                 c = landed_on(h.position, truth.points, truth.classes, True)
                 label = CLASSES[c] if c >= 0 else "none"
             p3 = back_project(su[h.idx], sv[h.idx], sz[h.idx], frame.K)
+            faces = [t for t in self.heads.tracks if t.face_rg is not None]
+            face_d = None
+            if faces and h.rg_fn is not None:
+                placed = [t for t in faces if t.source != "shape"]
+                near = (min(placed, key=lambda t: float(np.linalg.norm(t.position_m - h.position))) if placed
+                        else max(faces, key=lambda t: t.hits))
+                face_d = float(np.linalg.norm(h.rg_fn() - near.face_rg))
+            face_min_d = (min(float(np.linalg.norm(h.rg_fn() - t.face_rg)) for t in faces)
+                          if faces and h.rg_fn is not None else None)
+            hand_d = None
+            if self._hand_rg is not None and h.rg_fn is not None:
+                hand_d = float(np.linalg.norm(h.rg_fn() - self._hand_rg.rg))
             rows.append({"episode": index, "frame": frame.seq, "label": label, "reason": h.reason,
                          "followed": h is out.followed, "skeleton": arms is not None,
                          # The node's own measure (``Hypothesis.cover_fn``), as the patchy rule asks it.
                          "cover": h.cover_fn() if h.cover_fn is not None else None,
-                         "across_m": image_across_m(p3), "size_m": [float(x) for x in h.size]})
+                         "across_m": image_across_m(p3), "face_d": face_d, "hand_d": hand_d, "face_min_d": face_min_d,
+                         "size_m": [float(x) for x in h.size]})
         return out
 
     # Put back after the episode: a worker runs many, and a spy wrapping the last one's spy would
@@ -94,7 +107,7 @@ def summary(rows: list[dict[str, Any]]) -> str:
     from pipeline.skin.hypotheses import COVER_MIN, SLIVER_M
 
     lines = []
-    for name, limit in (("cover", COVER_MIN), ("across_m", SLIVER_M)):
+    for name, limit in (("cover", COVER_MIN), ("across_m", SLIVER_M), ("face_d", 0.03)):
         lines.append(f"{name} (limit {limit}): percentiles 5/25/50, share below the limit (all / no skeleton)")
         for label in sorted({r["label"] for r in rows}):
             sel = [r for r in rows if r["label"] == label and r[name] is not None

@@ -33,6 +33,14 @@ STILL_FACE_M = 0.05  # a face's skin centroid moves less than this while the hea
 MIN_SHOULDERS_M = 0.22  # the narrowest shoulders (a small adult, seen from above or leaning)
 
 
+def chroma(rgb: np.ndarray) -> np.ndarray:
+    """The median chromaticity (r, g: each channel's share of R + G + B) of (N, 3) RGB pixels: the
+    colour without its brightness, so that shading and the light's strength leave it alone."""
+    c = rgb.astype(np.float32)
+    s = c.sum(axis=1) + np.float32(1.0)
+    return np.median(c[:, :2] / s[:, None], axis=0).astype(np.float64)
+
+
 @dataclass
 class HeadShape:
     face_w_m: float
@@ -110,6 +118,8 @@ class HeadTrack:
     # The depth span of this person's upper body relative to the head (nearest, farthest), measured
     # while a healthy skeleton placed it: the body does not vanish with the skeleton.
     body_dz: tuple[float, float] | None = None
+    # The chromaticity of this head's face skin (``chroma``), measured whenever a search held it.
+    face_rg: np.ndarray | None = None
 
 
 class HeadTracks:
@@ -155,17 +165,23 @@ class HeadTracks:
                 tr.body_dz = dz
 
     def observe(self, stamp_s: float, pts: np.ndarray, radius_m: float, min_points: int,
-                inside: Callable[[np.ndarray, float], bool]) -> None:
+                inside: Callable[[np.ndarray, float], bool], colours: np.ndarray | None = None) -> None:
         """One search's skin points (before any removal): measure the face of each head placed this
         frame, renew each placed earlier whose face skin is still where it was. ``inside(p, r)``: does
         the searched region hold the sphere of radius ``r`` around ``p``; fewer than ``min_points``
-        skin points near a head say nothing about its face."""
+        skin points near a head say nothing about its face. ``colours``: the points' RGB, for the
+        face's chromaticity."""
         for tr in self.tracks:
-            if tr.source == "shape" or not inside(tr.position_m, radius_m):
+            if not inside(tr.position_m, radius_m):
+                continue
+            d = pts - tr.position_m
+            at = np.einsum("ij,ij->i", d, d) < radius_m * radius_m
+            if colours is not None and np.count_nonzero(at) >= min_points:
+                tr.face_rg = chroma(colours[at])
+            if tr.source == "shape":
                 continue
             tr.looked = True
-            d = pts - tr.position_m
-            near = pts[np.einsum("ij,ij->i", d, d) < radius_m * radius_m]
+            near = pts[at]
             if near.shape[0] < min_points:
                 continue
             c = near.mean(axis=0).astype(np.float64)

@@ -82,6 +82,15 @@ COVER_MIN = 0.75
 COVER_DEPTH_M = 0.02
 PATCHY_DETAIL = ("patchy: much of the surface at its depth in its box is not skin (clothing?): only a healthy "
                  "skeleton hand can vouch for it")
+# The followed hand's own colour is the best sample of this person's skin in this light: its
+# chromaticity (``head.chroma``) moves little from frame to frame or between the two hands, while a
+# skin-coloured shirt's or sleeve's differs (suite seed 1, 60 episodes, against the followed hand's
+# remembered colour: above 0.02, no hand candidate with no skeleton and 1.6 % with one, 63 % of those
+# on the body and 89 % of those on objects with no skeleton; dark skin against a tan shirt is 0.04).
+# A candidate farther than UNLIKE_RG from it is weaker evidence, as a patchy one is.
+UNLIKE_RG = 0.03
+UNLIKE_DETAIL = ("unlike the hand followed until now (another colour: clothing?): only a healthy skeleton "
+                 "hand can vouch for it")
 PIECE_DETAIL = "it goes on at both ends (no free end): only a healthy skeleton hand can vouch for it"
 
 
@@ -123,6 +132,9 @@ class Hypothesis:
     # The skin share of the surface at its depth in its image box (``COVER_MIN``), measured when asked.
     cover_fn: Callable[[], float] | None = None
     _patchy: bool | None = None
+    rg_fn: Callable[[], np.ndarray] | None = None  # its median chromaticity (``head.chroma``)
+    # Is its colour unlike the followed hand's (``UNLIKE_RG``)? None: no hand's colour is known.
+    unlike_fn: Callable[[], bool] | None = None
     # An extremity's two palm estimates, kept so that the followed hand's open-or-fist weight can be
     # taken over its last frames (``OpenOrFist``), not this one alone: the open hand's palm
     # (``open_palm_surface``), the median of what is seen (a fist's), and the variance that weighs them.
@@ -145,7 +157,8 @@ class Hypothesis:
     def embedded(self) -> bool:
         """Weaker evidence than a hand in the air: patchy, or its outline a surface at its depth."""
         if self._embedded is None:
-            why = PATCHY_DETAIL if self.patchy else self.embedded_fn() if self.embedded_fn is not None else None
+            why = (PATCHY_DETAIL if self.patchy else UNLIKE_DETAIL if self.unlike_fn is not None and self.unlike_fn()
+                   else self.embedded_fn() if self.embedded_fn is not None else None)
             self._embedded = why is not None
             if why is not None and self.reason is None and self.detail is None:
                 self.detail = why

@@ -22,9 +22,10 @@ from pipeline.skin.colour import PersonModel, balance, person_mask, skin_mask, w
 from pipeline.skin.depth import back_project, depth_candidates, hidden_at, noise_scale, pixels_at
 from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
-from pipeline.skin.head import HeadTracks, head_shape
+from pipeline.skin.head import HeadTracks, chroma, head_shape
 from pipeline.skin.hypotheses import (
     CUT_LONG,
+    UNLIKE_RG,
     BandGrid,
     GoesOn,
     Hypothesis,
@@ -165,6 +166,45 @@ def _no_skin_at(p: np.ndarray, s: _Search, frame: Frame) -> bool:
     return not bool((np.einsum("ij,ij->i", d, d) <= SEEN_SKIN_M**2).any())
 
 
+HAND_RG_KEEP_S = 5.0  # the followed hand's colour is forgotten this long after its last strong frame
+HAND_RG_RATE = 0.2
+UNLIKE_SPREAD = 4.0
+# With no hand's colour known, a candidate farther than this from every face seen is weaker evidence
+# (suite seed 1, 60 episodes: hand candidates with no skeleton 0.8 % beyond it, those on the body 41 %).
+UNLIKE_FACE_RG = 0.05
+
+
+def _rg_of(colours: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    return chroma(colours[idx])
+
+
+@dataclass
+class HandColour:
+    """The followed hand's chromaticity (``head.chroma``): a running mean over its strong frames, the
+    running mean of its squared change (this sensor's and this light's own spread), and when last seen."""
+
+    rg: np.ndarray
+    var: float
+    stamp_s: float
+
+    def limit(self) -> float:
+        """``UNLIKE_RG``, or UNLIKE_SPREAD times the spread this colour shows from frame to frame where
+        that is larger (a sensor or a light that moves it more)."""
+        return max(UNLIKE_RG, UNLIKE_SPREAD * float(np.sqrt(self.var)))
+
+
+def _unlike(rg_fn: Callable[[], np.ndarray], hand: HandColour) -> bool:
+    return dist(rg_fn(), hand.rg) > hand.limit()
+
+
+def _unlike_every_face(rg: np.ndarray, faces: list[np.ndarray]) -> bool:
+    return all(dist(rg, f) > UNLIKE_FACE_RG for f in faces)
+
+
+def _unlike_faces(rg_fn: Callable[[], np.ndarray], faces: list[np.ndarray]) -> bool:
+    return _unlike_every_face(rg_fn(), faces)
+
+
 def _cast_fallback(sc: SkinConfig) -> bool:
     """Does the configuration ask for the cast fallback (and leave it something to do)?"""
     return sc.cast_fallback and sc.depth_first and sc.white_balance == "none"
@@ -222,6 +262,10 @@ class SkinNode:
         self._noise_seen: deque[float] = deque(maxlen=NOISE_KEEP)
         self._noise_t: float | None = None
         self._noise = 1.0  # this frame's
+        # The followed hand's chromaticity (``head.chroma``, averaged over its strong frames) and when
+        # it was last seen: this person's skin in this light.
+        self._hand_rg: HandColour | None = None
+        self._face_rgs: list[np.ndarray] = []  # the chromaticity of each head's face, as the last search saw them
 
     def open(self) -> None:
         self.waiting_reason = None
@@ -235,6 +279,8 @@ class SkinNode:
         self.cast_off = False
         self._noise_seen.clear()
         self._noise_t = None
+        self._hand_rg = None
+        self._face_rgs = []
 
     def close(self) -> None:
         pass
@@ -422,9 +468,9 @@ class SkinNode:
             return bool(u0 <= max(pu - rp, 0) and min(pu + rp, w) <= u1
                         and v0 <= max(pv - rp, 0) and min(pv + rp, h) <= v1)
 
-        def observe_heads(pts: np.ndarray) -> None:
+        def observe_heads(pts: np.ndarray, colours: np.ndarray | None = None) -> None:
             # Once per search, also one that found no skin: a head it looked at and did not see ages.
-            self.heads.observe(frame.stamp_s, pts, cfg.face.radius_m, sc.cluster.min_points, inside)
+            self.heads.observe(frame.stamp_s, pts, cfg.face.radius_m, sc.cluster.min_points, inside, colours)
 
         if sc.depth_first:
             u, v, z = depth_candidates(frame.depth_mm, sc.depth.near_m, sc.depth.far_m, stride, roi)
@@ -463,7 +509,8 @@ class SkinNode:
             return empty(f"no {sc.color_space} skin pixels in depth range", depth_points=n_depth)
         pts = raw = back_project(su, sv, sz, frame.K)
 
-        observe_heads(pts)
+        skin_px = band_px[is_skin]
+        observe_heads(pts, skin_px)
         keep = np.ones(n_skin, dtype=bool)
         if cfg.face.remove_near_head:
             # A head found by its shape alone is the weakest evidence: where a healthy skeleton puts a
@@ -487,7 +534,7 @@ class SkinNode:
             else:
                 keep &= pts[:, 2] <= max(hz + margin, z_far + BODY_MARGIN_M)
         removed = int(n_skin - keep.sum())
-        pts, su, sv, sz = pts[keep], su[keep], sv[keep], sz[keep]
+        pts, su, sv, sz, skin_px = pts[keep], su[keep], sv[keep], sz[keep], skin_px[keep]
         if pts.shape[0] == 0:
             return empty("all skin points lie at the face", n_depth, n_skin, removed)
 
@@ -516,6 +563,20 @@ class SkinNode:
             hyps += skeleton_splits(hyps, pts, su, sv, cl, arms.hands, frame.shape, cfg.hand, sc.palm_offset_m,
                                     (sc.depth.near_m, sc.depth.far_m), np.asarray(cfg.robot.camera_position_m),
                                     [c[0] for c in arms.chains], self._noise)
+        known = self._hand_rg if self._hand_rg is not None and frame.stamp_s - self._hand_rg.stamp_s <= HAND_RG_KEEP_S \
+            else None
+        # Until a hand's colour is known, the faces' stand for this person's skin, more loosely: a
+        # face and a hand differ more than one hand from frame to frame (and a head found by shape
+        # may be a patch of shirt: like any face seen is enough).
+        self._face_rgs = [hd.face_rg for hd in heads if hd.face_rg is not None]
+        if known is not None and self._face_rgs and _unlike_every_face(known.rg, self._face_rgs):
+            known = self._hand_rg = None  # learnt before any face was seen, on what is no one's skin
+        for hy in hyps:
+            hy.rg_fn = partial(_rg_of, skin_px, hy.idx)
+            if known is not None:
+                hy.unlike_fn = partial(_unlike, hy.rg_fn, known)
+            elif self._face_rgs:
+                hy.unlike_fn = partial(_unlike_faces, hy.rg_fn, self._face_rgs)
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
         leads_into(hyps, pts, su, sv, cl, stride, None if arms is None else partial(_vouches, arms, hyps))
 
@@ -682,6 +743,9 @@ class SkinNode:
         self._since_full = 0 if s.result.roi_px is None else self._since_full + 1
         if s.followed is not None and not s.followed.cut:
             self._whole_len = (self.identity.followed_id, float(s.followed.size[0]))
+        if any(h.reason == "patchy" for h in s.hyps):
+            self._hand_rg = None  # what was followed is let go as clothing: its colour is no hand's
+        self._learn_hand_colour(frame, s.followed)
 
         res = s.result
         if res.object_m is not None:
@@ -703,6 +767,27 @@ class SkinNode:
         hidden = self._hidden_hands(cfg, frame, joints, s) if res.object_m is None else ()
         return dataclasses.replace(res, filtered_m=filtered, covariance_m2=cov, velocity_m_s=vel, searched_px=searched,
                                    hidden_hands_m=hidden, cast_off=self._cast(cfg), depth_noise=round(self._noise, 3))
+
+    def _learn_hand_colour(self, frame: Frame, hyp: Hypothesis | None) -> None:
+        """Remember the followed hand's colour, from frames where it is strong evidence (confirmed,
+        not patchy, embedded or unlike): its mean and its spread from frame to frame. A followed hand
+        more than half the limit from it (taken up on other evidence: another person's hand a shade
+        off) teaches it nothing, so that the memory does not drift from one thing to the next."""
+        if hyp is None or hyp.rg_fn is None or not hyp.confirmed or hyp.embedded:
+            return
+        rg = hyp.rg_fn()
+        old = self._hand_rg
+        if old is None or frame.stamp_s - old.stamp_s > HAND_RG_KEEP_S:
+            # A first sample only from what is like a face seen, when one is: the first thing followed
+            # may be a shirt or an object, and its colour would then keep the hand out.
+            if not self._face_rgs or not _unlike_every_face(rg, self._face_rgs):
+                self._hand_rg = HandColour(rg, 0.0, frame.stamp_s)
+            return
+        d2 = float(np.dot(rg - old.rg, rg - old.rg))
+        if d2 > (0.5 * old.limit()) ** 2:
+            return
+        self._hand_rg = HandColour((1 - HAND_RG_RATE) * old.rg + HAND_RG_RATE * rg,
+                                   (1 - HAND_RG_RATE) * old.var + HAND_RG_RATE * d2, frame.stamp_s)
 
     @staticmethod
     def _hidden_hands(cfg: Config, frame: Frame, joints: Joints | None, s: _Search) -> tuple[Vec3, ...]:

@@ -230,3 +230,86 @@ def test_the_shape_rules_take_off_the_depth_noise_this_sensor_has() -> None:
         apply_patch(Config(), {"skin": {"depth_noise": -0.5}})
     with pytest.raises(ValueError):
         apply_patch(Config(), {"skin": {"depth_noise": "kinect"}})
+
+
+def test_the_followed_hands_colour_is_learnt_from_its_strong_frames_and_unlike_ones_are_weak() -> None:
+    from pipeline.skin.head import chroma
+    from pipeline.skin.hypotheses import UNLIKE_DETAIL, Hypothesis
+    from pipeline.skin.node import HAND_RG_KEEP_S, HandColour, _unlike
+
+    rng = np.random.default_rng(3)
+
+    def pixels(rgb: tuple[int, int, int], n: int = 200, shade: float = 0.3) -> np.ndarray:
+        # One albedo under shading: brightness varies, chromaticity does not.
+        k = 1.0 - shade * rng.random((n, 1))
+        return np.clip(np.array(rgb, float) * k + rng.normal(0, 2, (n, 3)), 0, 255).astype(np.uint8)
+
+    dark_skin, tan_shirt = pixels((120, 80, 60)), pixels((190, 160, 125))
+    assert np.linalg.norm(chroma(dark_skin) - chroma(pixels((120, 80, 60), shade=0.7))) < 0.01
+
+    def hyp(px: np.ndarray, confirmed: bool = True) -> Hypothesis:
+        h = Hypothesis(np.arange(3), np.zeros(3), 1.0, np.zeros(3), 0.0, 0.0, (0, 0, 1, 1), False, False, 0)
+        h.rg_fn, h.confirmed, h.embedded_fn = (lambda: chroma(px)), confirmed, (lambda: None)
+        return h
+
+    node = SkinNode()
+    stamp = 1.0
+
+    class _F:  # the learning step reads only the frame's stamp
+        stamp_s = stamp
+
+    node._learn_hand_colour(_F(), hyp(dark_skin, confirmed=False))  # type: ignore[arg-type]
+    assert node._hand_rg is None  # an unconfirmed candidate teaches nothing
+    node._learn_hand_colour(_F(), hyp(dark_skin))  # type: ignore[arg-type]
+    known = node._hand_rg
+    assert known is not None
+    shirt, hand = hyp(tan_shirt), hyp(pixels((120, 80, 60)))
+    shirt.unlike_fn = lambda: _unlike(shirt.rg_fn, known)  # type: ignore[arg-type]
+    hand.unlike_fn = lambda: _unlike(hand.rg_fn, known)  # type: ignore[arg-type]
+    assert shirt.embedded and shirt.detail == UNLIKE_DETAIL
+    assert not hand.embedded
+    # A sensor or a light whose colour moves more widens the limit by that spread.
+    wide = HandColour(known.rg, 0.02**2, known.stamp_s)
+    assert not _unlike(shirt.rg_fn, wide)  # type: ignore[arg-type]
+    # A weak frame (here: unlike) never moves the memory, nor does a followed hand more than half the
+    # limit off (taken up on other evidence: the memory must not drift from one thing to the next).
+    node._learn_hand_colour(_F(), shirt)  # type: ignore[arg-type]
+    assert node._hand_rg is known
+    off = hyp(pixels((120, 87, 60)))
+    assert 0.5 * known.limit() < np.linalg.norm(off.rg_fn() - known.rg) < known.limit()  # type: ignore[misc]
+    node._learn_hand_colour(_F(), off)  # type: ignore[arg-type]
+    assert node._hand_rg is known
+    node._learn_hand_colour(_F(), hand)  # type: ignore[arg-type]
+    assert node._hand_rg is not known  # the same hand again: learnt
+    # It is forgotten HAND_RG_KEEP_S after the last strong frame: the next thing followed starts it anew.
+    _F.stamp_s = stamp + HAND_RG_KEEP_S + 0.1
+    node._learn_hand_colour(_F(), hyp(tan_shirt))  # type: ignore[arg-type]
+    assert node._hand_rg is not None and np.allclose(node._hand_rg.rg, chroma(tan_shirt))
+
+
+def test_until_a_hands_colour_is_known_the_faces_stand_for_it() -> None:
+    """The first thing followed may be a tan box or a shirt: with a face seen, its colour does not
+    become the hand's, and what is unlike every face seen is weaker evidence."""
+    from pipeline.skin.head import chroma
+    from pipeline.skin.hypotheses import Hypothesis
+    from pipeline.skin.node import UNLIKE_FACE_RG, _unlike_faces
+
+    face, tan_box = np.array([[150, 100, 80]] * 9, np.uint8), np.array([[200, 180, 150]] * 9, np.uint8)
+    assert np.linalg.norm(chroma(face) - chroma(tan_box)) > UNLIKE_FACE_RG
+
+    def hyp(px: np.ndarray) -> Hypothesis:
+        h = Hypothesis(np.arange(3), np.zeros(3), 1.0, np.zeros(3), 0.0, 0.0, (0, 0, 1, 1), False, False, 0)
+        h.rg_fn, h.confirmed, h.embedded_fn = (lambda: chroma(px)), True, (lambda: None)
+        return h
+
+    class _F:
+        stamp_s = 1.0
+
+    node = SkinNode()
+    node._face_rgs = [chroma(face)]
+    box = hyp(tan_box)
+    assert _unlike_faces(box.rg_fn, node._face_rgs)  # type: ignore[arg-type]
+    node._learn_hand_colour(_F(), box)  # type: ignore[arg-type]
+    assert node._hand_rg is None
+    node._learn_hand_colour(_F(), hyp(face))  # type: ignore[arg-type]
+    assert node._hand_rg is not None  # a hand like the face is learnt
