@@ -168,9 +168,10 @@ def _no_skin_at(p: np.ndarray, s: _Search, frame: Frame) -> bool:
 
 HAND_RG_KEEP_S = 5.0  # the followed hand's colour is forgotten this long after its last strong frame
 HAND_RG_RATE = 0.2
+HAND_RG_SETTLE = 5  # strong frames that agree before the colour judges anything (a sixth of a second)
 UNLIKE_SPREAD = 4.0
-# With no hand's colour known, a candidate farther than this from every face seen is weaker evidence
-# (suite seed 1, 60 episodes: hand candidates with no skeleton 0.8 % beyond it, those on the body 41 %).
+# A remembered hand colour farther than this from every face seen is not trusted (suite seed 1, 60
+# episodes: hand candidates 0.8 % beyond it from the nearest face, those on the body 41 %).
 UNLIKE_FACE_RG = 0.05
 
 
@@ -186,6 +187,11 @@ class HandColour:
     rg: np.ndarray
     var: float
     stamp_s: float
+    frames: int = 1  # strong frames in a row that agreed on it
+
+    @property
+    def settled(self) -> bool:
+        return self.frames >= HAND_RG_SETTLE
 
     def limit(self) -> float:
         """``UNLIKE_RG``, or UNLIKE_SPREAD times the spread this colour shows from frame to frame where
@@ -199,10 +205,6 @@ def _unlike(rg_fn: Callable[[], np.ndarray], hand: HandColour) -> bool:
 
 def _unlike_every_face(rg: np.ndarray, faces: list[np.ndarray]) -> bool:
     return all(dist(rg, f) > UNLIKE_FACE_RG for f in faces)
-
-
-def _unlike_faces(rg_fn: Callable[[], np.ndarray], faces: list[np.ndarray]) -> bool:
-    return _unlike_every_face(rg_fn(), faces)
 
 
 def _cast_fallback(sc: SkinConfig) -> bool:
@@ -565,18 +567,18 @@ class SkinNode:
                                     [c[0] for c in arms.chains], self._noise)
         known = self._hand_rg if self._hand_rg is not None and frame.stamp_s - self._hand_rg.stamp_s <= HAND_RG_KEEP_S \
             else None
-        # Until a hand's colour is known, the faces' stand for this person's skin, more loosely: a
-        # face and a hand differ more than one hand from frame to frame (and a head found by shape
-        # may be a patch of shirt: like any face seen is enough).
+        # The faces seen may only switch the rule off, never make a candidate weak: a face and a hand
+        # of one person can differ far more than one hand from frame to frame (a face lit by another
+        # light, made up, or a photograph's texture on a rendered body), and a head found by shape
+        # may be a patch of shirt. A remembered colour unlike every face seen is not trusted: it may
+        # have been learnt on the first thing followed, a tan box or a shirt, and would keep the hand out.
         self._face_rgs = [hd.face_rg for hd in heads if hd.face_rg is not None]
         if known is not None and self._face_rgs and _unlike_every_face(known.rg, self._face_rgs):
-            known = self._hand_rg = None  # learnt before any face was seen, on what is no one's skin
+            known = self._hand_rg = None
         for hy in hyps:
             hy.rg_fn = partial(_rg_of, skin_px, hy.idx)
-            if known is not None:
+            if known is not None and known.settled:
                 hy.unlike_fn = partial(_unlike, hy.rg_fn, known)
-            elif self._face_rgs:
-                hy.unlike_fn = partial(_unlike_faces, hy.rg_fn, self._face_rgs)
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
         leads_into(hyps, pts, su, sv, cl, stride, None if arms is None else partial(_vouches, arms, hyps))
 
@@ -770,24 +772,27 @@ class SkinNode:
 
     def _learn_hand_colour(self, frame: Frame, hyp: Hypothesis | None) -> None:
         """Remember the followed hand's colour, from frames where it is strong evidence (confirmed,
-        not patchy, embedded or unlike): its mean and its spread from frame to frame. A followed hand
-        more than half the limit from it (taken up on other evidence: another person's hand a shade
-        off) teaches it nothing, so that the memory does not drift from one thing to the next."""
+        not patchy, embedded or unlike): its mean and its spread from frame to frame. It judges
+        nothing until HAND_RG_SETTLE frames in a row agreed on it (one odd first frame must not
+        stand for the hand); once settled, a followed hand more than half the limit from it (taken
+        up on other evidence: another person's hand a shade off) teaches it nothing, so that the
+        memory does not drift from one thing to the next."""
         if hyp is None or hyp.rg_fn is None or not hyp.confirmed or hyp.embedded:
             return
         rg = hyp.rg_fn()
         old = self._hand_rg
-        if old is None or frame.stamp_s - old.stamp_s > HAND_RG_KEEP_S:
+        fresh = old is not None and frame.stamp_s - old.stamp_s <= HAND_RG_KEEP_S
+        d2 = float(np.dot(rg - old.rg, rg - old.rg)) if old is not None else 0.0
+        if old is None or not fresh or (not old.settled and d2 > (0.5 * old.limit()) ** 2):
             # A first sample only from what is like a face seen, when one is: the first thing followed
             # may be a shirt or an object, and its colour would then keep the hand out.
             if not self._face_rgs or not _unlike_every_face(rg, self._face_rgs):
                 self._hand_rg = HandColour(rg, 0.0, frame.stamp_s)
             return
-        d2 = float(np.dot(rg - old.rg, rg - old.rg))
         if d2 > (0.5 * old.limit()) ** 2:
             return
         self._hand_rg = HandColour((1 - HAND_RG_RATE) * old.rg + HAND_RG_RATE * rg,
-                                   (1 - HAND_RG_RATE) * old.var + HAND_RG_RATE * d2, frame.stamp_s)
+                                   (1 - HAND_RG_RATE) * old.var + HAND_RG_RATE * d2, frame.stamp_s, old.frames + 1)
 
     @staticmethod
     def _hidden_hands(cfg: Config, frame: Frame, joints: Joints | None, s: _Search) -> tuple[Vec3, ...]:

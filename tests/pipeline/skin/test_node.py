@@ -235,7 +235,7 @@ def test_the_shape_rules_take_off_the_depth_noise_this_sensor_has() -> None:
 def test_the_followed_hands_colour_is_learnt_from_its_strong_frames_and_unlike_ones_are_weak() -> None:
     from pipeline.skin.head import chroma
     from pipeline.skin.hypotheses import UNLIKE_DETAIL, Hypothesis
-    from pipeline.skin.node import HAND_RG_KEEP_S, HandColour, _unlike
+    from pipeline.skin.node import HAND_RG_KEEP_S, HAND_RG_SETTLE, HandColour, _unlike
 
     rng = np.random.default_rng(3)
 
@@ -260,16 +260,21 @@ def test_the_followed_hands_colour_is_learnt_from_its_strong_frames_and_unlike_o
 
     node._learn_hand_colour(_F(), hyp(dark_skin, confirmed=False))  # type: ignore[arg-type]
     assert node._hand_rg is None  # an unconfirmed candidate teaches nothing
-    node._learn_hand_colour(_F(), hyp(dark_skin))  # type: ignore[arg-type]
+    # One odd first frame does not stand for the hand: until HAND_RG_SETTLE frames in a row agree,
+    # the colour judges nothing and a sample far off starts it afresh.
+    node._learn_hand_colour(_F(), hyp(tan_shirt))  # type: ignore[arg-type]
+    assert node._hand_rg is not None and not node._hand_rg.settled
+    for _ in range(HAND_RG_SETTLE):
+        node._learn_hand_colour(_F(), hyp(dark_skin))  # type: ignore[arg-type]
     known = node._hand_rg
-    assert known is not None
+    assert known is not None and known.settled and np.linalg.norm(known.rg - chroma(dark_skin)) < 0.005
     shirt, hand = hyp(tan_shirt), hyp(pixels((120, 80, 60)))
     shirt.unlike_fn = lambda: _unlike(shirt.rg_fn, known)  # type: ignore[arg-type]
     hand.unlike_fn = lambda: _unlike(hand.rg_fn, known)  # type: ignore[arg-type]
     assert shirt.embedded and shirt.detail == UNLIKE_DETAIL
     assert not hand.embedded
     # A sensor or a light whose colour moves more widens the limit by that spread.
-    wide = HandColour(known.rg, 0.02**2, known.stamp_s)
+    wide = HandColour(known.rg, 0.02**2, known.stamp_s, known.frames)
     assert not _unlike(shirt.rg_fn, wide)  # type: ignore[arg-type]
     # A weak frame (here: unlike) never moves the memory, nor does a followed hand more than half the
     # limit off (taken up on other evidence: the memory must not drift from one thing to the next).
@@ -287,12 +292,12 @@ def test_the_followed_hands_colour_is_learnt_from_its_strong_frames_and_unlike_o
     assert node._hand_rg is not None and np.allclose(node._hand_rg.rg, chroma(tan_shirt))
 
 
-def test_until_a_hands_colour_is_known_the_faces_stand_for_it() -> None:
-    """The first thing followed may be a tan box or a shirt: with a face seen, its colour does not
-    become the hand's, and what is unlike every face seen is weaker evidence."""
+def test_a_hand_colour_unlike_every_face_seen_is_not_learnt() -> None:
+    """The first thing followed may be a tan box or a shirt: with a face seen, a colour unlike every
+    face does not become the hand's (it would keep the hand out); faces never make a candidate weak."""
     from pipeline.skin.head import chroma
     from pipeline.skin.hypotheses import Hypothesis
-    from pipeline.skin.node import UNLIKE_FACE_RG, _unlike_faces
+    from pipeline.skin.node import UNLIKE_FACE_RG, _unlike_every_face
 
     face, tan_box = np.array([[150, 100, 80]] * 9, np.uint8), np.array([[200, 180, 150]] * 9, np.uint8)
     assert np.linalg.norm(chroma(face) - chroma(tan_box)) > UNLIKE_FACE_RG
@@ -307,9 +312,9 @@ def test_until_a_hands_colour_is_known_the_faces_stand_for_it() -> None:
 
     node = SkinNode()
     node._face_rgs = [chroma(face)]
+    assert _unlike_every_face(chroma(tan_box), node._face_rgs)
     box = hyp(tan_box)
-    assert _unlike_faces(box.rg_fn, node._face_rgs)  # type: ignore[arg-type]
     node._learn_hand_colour(_F(), box)  # type: ignore[arg-type]
-    assert node._hand_rg is None
+    assert node._hand_rg is None and not box.embedded
     node._learn_hand_colour(_F(), hyp(face))  # type: ignore[arg-type]
-    assert node._hand_rg is not None  # a hand like the face is learnt
+    assert node._hand_rg is not None  # a hand like a face seen is learnt
