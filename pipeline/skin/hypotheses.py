@@ -84,10 +84,11 @@ PATCHY_DETAIL = ("patchy: much of the surface at its depth in its box is not ski
                  "skeleton hand can vouch for it")
 # The followed hand's own colour is the best sample of this person's skin in this light: its
 # chromaticity (``head.chroma``) moves little from frame to frame or between the two hands, while a
-# skin-coloured shirt's or sleeve's differs (suite seed 1, 60 episodes, against the followed hand's
-# remembered colour: above 0.02, no hand candidate with no skeleton and 1.6 % with one, 63 % of those
-# on the body and 89 % of those on objects with no skeleton; dark skin against a tan shirt is 0.04).
-# A candidate farther than UNLIKE_RG from it is weaker evidence, as a patchy one is.
+# skin-coloured shirt's or sleeve's differs (suite seed 1, 60 episodes, before the rule, against the
+# followed hand's remembered colour: beyond 0.03, no hand candidate with no skeleton and 0.5 % with
+# one, 40 % of those on the body and 27 % of the objects with no skeleton; at 0.02 a dark fist
+# turning under a dim cool light crossed it; dark skin against a tan shirt is 0.04). A candidate
+# farther than UNLIKE_RG from it (``node.HandColour.limit``) is weaker evidence, as a patchy one is.
 UNLIKE_RG = 0.03
 UNLIKE_DETAIL = ("unlike the hand followed until now (another colour: clothing?): only a healthy skeleton "
                  "hand can vouch for it")
