@@ -12,7 +12,13 @@ the labelled surface nearest it, as the suite scores a wrong position):
   ``hypotheses.skin_cover``; ``COVER_MIN``);
 - ``across_m``: how wide it is across on the image, in metres at its depth
   (``hypotheses.image_across_m``; the sliver rule, ``SLIVER_M``);
+- ``face_d``, ``face_min_d``, ``hand_d``: its chromaticity's distance from the nearest face's (a
+  placed head first, else the shape head seen most), from the nearest of every face seen, and from
+  the followed hand's remembered colour (``node.HandColour``; the unlike rule, ``UNLIKE_RG``);
+- ``width_true_m``: its second axis's extent with the depth noise along the camera ray taken off;
 - whether it was followed, whether a healthy skeleton was there, its size.
+
+``--sensor clean`` renders the episodes without sensor noise (``sensors.NOISE_SCALE``).
 
 Prints, per label, the percentiles of each measure and the share below each rule's limit: the
 evidence behind those two constants (README, "Hand hypotheses"). Uses both cores.
@@ -35,7 +41,7 @@ sys.path.insert(0, str(ROOT))
 
 
 def episode_rows(args: tuple[int, int, int]) -> list[dict[str, Any]]:
-    seed, index, frames = args
+    seed, index, frames, sensor = args
     import cv2
 
     from pipeline.config import apply_patch, load_config
@@ -49,12 +55,23 @@ def episode_rows(args: tuple[int, int, int]) -> list[dict[str, Any]]:
 
     cv2.setNumThreads(1)
     cfg = load_config(ROOT / "config.yaml")
-    ep = Episode(seed, index, "vga", cfg.source.fps)
+    from pipeline.sensors import NOISE_SCALE
+    from pipeline.skin.hypotheses import depth_sigma_m, principal
+
+    ep = Episode(seed, index, "vga", cfg.source.fps, noise_scale=NOISE_SCALE.get(sensor, 1.0))
     rendered = [ep.render(i) for i in range(frames)]
     rec = Recording.from_frames([f for f, _ in rendered])
     cfg = apply_patch(cfg, {"robot": {"position_m": list(ep.robot_c)}})
     rows: list[dict[str, Any]] = []
     decide = skin_node.SkinNode._decide
+
+    def true_width(p3: Any, noise: float) -> float:
+        # The second axis's robust extent with the depth noise along the camera ray taken off.
+        size, vecs, _ = principal(p3)
+        c = p3.mean(axis=0)
+        ray = c / np.linalg.norm(c)
+        sig = depth_sigma_m(float(c[2]), noise) * abs(float(vecs[:, 1] @ ray))
+        return float(np.sqrt(max(size[1] ** 2 - (3.29 * sig) ** 2, 0.0)))
 
     def spy(self: Any, cfg_: Any, frame: Any, s: Any, arms: Any, pred: Any) -> Any:
         out = decide(self, cfg_, frame, s, arms, pred)
@@ -90,7 +107,7 @@ def episode_rows(args: tuple[int, int, int]) -> list[dict[str, Any]]:
                          # The node's own measure (``Hypothesis.cover_fn``), as the patchy rule asks it.
                          "cover": h.cover_fn() if h.cover_fn is not None else None,
                          "across_m": image_across_m(p3), "face_d": face_d, "hand_d": hand_d, "face_min_d": face_min_d,
-                         "size_m": [float(x) for x in h.size]})
+                         "size_m": [float(x) for x in h.size], "width_true_m": true_width(p3, self._noise)})
         return out
 
     # Put back after the episode: a worker runs many, and a spy wrapping the last one's spy would
@@ -128,9 +145,10 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=60)
     ap.add_argument("--frames", type=int, default=90)
     ap.add_argument("--out", type=Path)
+    ap.add_argument("--sensor", default="as_rendered", help="as_rendered or clean (no sensor noise)")
     a = ap.parse_args()
     with Pool(2) as pool:
-        parts = pool.map(episode_rows, [(a.seed, i, a.frames) for i in range(a.episodes)], chunksize=1)
+        parts = pool.map(episode_rows, [(a.seed, i, a.frames, a.sensor) for i in range(a.episodes)], chunksize=1)
     rows = [r for p in parts for r in p]
     if a.out:
         a.out.write_text(json.dumps(rows))
