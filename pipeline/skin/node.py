@@ -771,26 +771,33 @@ class SkinNode:
                                    hidden_hands_m=hidden, cast_off=self._cast(cfg), depth_noise=round(self._noise, 3))
 
     def _learn_hand_colour(self, frame: Frame, hyp: Hypothesis | None) -> None:
-        """Remember the followed hand's colour, from frames where it is strong evidence (confirmed,
-        not patchy, embedded or unlike): its mean and its spread from frame to frame. It judges
-        nothing until HAND_RG_SETTLE frames in a row agreed on it (one odd first frame must not
-        stand for the hand); once settled, a followed hand more than half the limit from it (taken
-        up on other evidence: another person's hand a shade off) teaches it nothing, so that the
-        memory does not drift from one thing to the next."""
-        if hyp is None or hyp.rg_fn is None or not hyp.confirmed or hyp.embedded:
+        """Remember the followed hand's colour: its mean and its spread from frame to frame. It is
+        started and settled only from frames where the hand is strong evidence (confirmed, not
+        patchy, embedded or unlike), and judges nothing until HAND_RG_SETTLE frames in a row agreed on
+        it (one odd first frame must not stand for the hand). Once settled, the colour itself is the
+        gate: a followed hand within half the limit of it teaches it (what the outline says is not
+        asked: it costs more than the colour), one farther (taken up on other evidence: another
+        person's hand a shade off) teaches it nothing, so that the memory does not drift from one
+        thing to the next."""
+        if hyp is None or hyp.rg_fn is None or not hyp.confirmed:
             return
         rg = hyp.rg_fn()
         old = self._hand_rg
         fresh = old is not None and frame.stamp_s - old.stamp_s <= HAND_RG_KEEP_S
         d2 = float(np.dot(rg - old.rg, rg - old.rg)) if old is not None else 0.0
-        if old is None or not fresh or (not old.settled and d2 > (0.5 * old.limit()) ** 2):
-            # A first sample only from what is like a face seen, when one is: the first thing followed
-            # may be a shirt or an object, and its colour would then keep the hand out.
-            if not self._face_rgs or not _unlike_every_face(rg, self._face_rgs):
-                self._hand_rg = HandColour(rg, 0.0, frame.stamp_s)
+        near = old is not None and d2 <= (0.5 * old.limit()) ** 2
+        if old is None or not fresh or not old.settled:
+            if hyp.embedded:
+                return
+            if old is None or not fresh or not near:
+                # A first sample only from what is like a face seen, when one is: the first thing
+                # followed may be a shirt or an object, and its colour would then keep the hand out.
+                if not self._face_rgs or not _unlike_every_face(rg, self._face_rgs):
+                    self._hand_rg = HandColour(rg, 0.0, frame.stamp_s)
+                return
+        elif not near:
             return
-        if d2 > (0.5 * old.limit()) ** 2:
-            return
+        assert old is not None
         self._hand_rg = HandColour((1 - HAND_RG_RATE) * old.rg + HAND_RG_RATE * rg,
                                    (1 - HAND_RG_RATE) * old.var + HAND_RG_RATE * d2, frame.stamp_s, old.frames + 1)
 
