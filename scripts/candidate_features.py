@@ -20,8 +20,9 @@ the labelled surface nearest it, as the suite scores a wrong position):
 
 ``--sensor clean`` renders the episodes without sensor noise (``sensors.NOISE_SCALE``).
 
-Prints, per label, the percentiles of each measure and the share below each rule's limit: the
-evidence behind those two constants (README, "Hand hypotheses"). Uses both cores.
+Prints, per label, the percentiles of each measure and the share beyond each rule's limit (below
+it for a size or a share, above it for a colour distance): the evidence behind those constants
+(README, "Hand hypotheses"). Uses both cores.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
-def episode_rows(args: tuple[int, int, int]) -> list[dict[str, Any]]:
+def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
     seed, index, frames, sensor = args
     import cv2
 
@@ -121,11 +122,17 @@ def episode_rows(args: tuple[int, int, int]) -> list[dict[str, Any]]:
 
 
 def summary(rows: list[dict[str, Any]]) -> str:
-    from pipeline.skin.hypotheses import COVER_MIN, SLIVER_M
+    from pipeline.skin.hypotheses import COVER_MIN, SLIVER_M, UNLIKE_RG
+    from pipeline.skin.node import UNLIKE_FACE_RG
 
     lines = []
-    for name, limit in (("cover", COVER_MIN), ("across_m", SLIVER_M), ("face_d", 0.03)):
-        lines.append(f"{name} (limit {limit}): percentiles 5/25/50, share below the limit (all / no skeleton)")
+    # A size or a share is judged below its limit (its lower percentiles matter); a colour distance
+    # above it (its upper ones).
+    for name, limit, above in (("cover", COVER_MIN, False), ("across_m", SLIVER_M, False),
+                               ("hand_d", UNLIKE_RG, True), ("face_min_d", UNLIKE_FACE_RG, True)):
+        q, side = ([50, 95, 99], "above") if above else ([5, 25, 50], "below")
+        lines.append(f"{name} (limit {limit}): percentiles {'/'.join(map(str, q))}, share {side} the limit "
+                     "(all / no skeleton)")
         for label in sorted({r["label"] for r in rows}):
             sel = [r for r in rows if r["label"] == label and r[name] is not None
                    and (name != "cover" or r["reason"] is None)]
@@ -133,9 +140,10 @@ def summary(rows: list[dict[str, Any]]) -> str:
                 continue
             a = np.array([r[name] for r in sel])
             lone = np.array([r[name] for r in sel if not r["skeleton"]])
-            pct = np.percentile(a, [5, 25, 50]).round(3).tolist()
-            below = f"{(a < limit).mean():.3f} / {(lone < limit).mean() if lone.size else float('nan'):.3f}"
-            lines.append(f"  {label:13s} n={a.size:6d}  {pct}  below {below}")
+            pct = np.percentile(a, q).round(3).tolist()
+            share = ((a > limit) if above else (a < limit)).mean()
+            share_lone = (((lone > limit) if above else (lone < limit)).mean() if lone.size else float("nan"))
+            lines.append(f"  {label:13s} n={a.size:6d}  {pct}  {side} {share:.3f} / {share_lone:.3f}")
     return "\n".join(lines)
 
 

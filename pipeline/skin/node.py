@@ -6,7 +6,7 @@ import dataclasses
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import partial
+from functools import cache, partial
 
 import cv2
 import numpy as np
@@ -192,6 +192,10 @@ class HandColour:
     @property
     def settled(self) -> bool:
         return self.frames >= HAND_RG_SETTLE
+
+    def fresh(self, stamp_s: float) -> bool:
+        """Still remembered at ``stamp_s`` (``HAND_RG_KEEP_S`` after its last strong frame)."""
+        return stamp_s - self.stamp_s <= HAND_RG_KEEP_S
 
     def limit(self) -> float:
         """``UNLIKE_RG``, or UNLIKE_SPREAD times the spread this colour shows from frame to frame where
@@ -565,8 +569,7 @@ class SkinNode:
             hyps += skeleton_splits(hyps, pts, su, sv, cl, arms.hands, frame.shape, cfg.hand, sc.palm_offset_m,
                                     (sc.depth.near_m, sc.depth.far_m), np.asarray(cfg.robot.camera_position_m),
                                     [c[0] for c in arms.chains], self._noise)
-        known = self._hand_rg if self._hand_rg is not None and frame.stamp_s - self._hand_rg.stamp_s <= HAND_RG_KEEP_S \
-            else None
+        known = self._hand_rg if self._hand_rg is not None and self._hand_rg.fresh(frame.stamp_s) else None
         # The faces seen may only switch the rule off, never make a candidate weak: a face and a hand
         # of one person can differ far more than one hand from frame to frame (a face lit by another
         # light, made up, or a photograph's texture on a rendered body), and a head found by shape
@@ -576,7 +579,8 @@ class SkinNode:
         if known is not None and self._face_rgs and _unlike_every_face(known.rg, self._face_rgs):
             known = self._hand_rg = None
         for hy in hyps:
-            hy.rg_fn = partial(_rg_of, skin_px, hy.idx)
+            # Asked by the unlike test, again by the learning step for the followed hand: once.
+            hy.rg_fn = cache(partial(_rg_of, skin_px, hy.idx))
             if known is not None and known.settled:
                 hy.unlike_fn = partial(_unlike, hy.rg_fn, known)
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
@@ -783,7 +787,7 @@ class SkinNode:
             return
         rg = hyp.rg_fn()
         old = self._hand_rg
-        fresh = old is not None and frame.stamp_s - old.stamp_s <= HAND_RG_KEEP_S
+        fresh = old is not None and old.fresh(frame.stamp_s)
         d2 = float(np.dot(rg - old.rg, rg - old.rg)) if old is not None else 0.0
         near = old is not None and d2 <= (0.5 * old.limit()) ** 2
         if old is None or not fresh or not old.settled:
