@@ -16,6 +16,8 @@ the labelled surface nearest it, as the suite scores a wrong position):
   placed head first, else the shape head seen most), from the nearest of every face seen, and from
   the followed hand's remembered colour (``node.HandColour``; the unlike rule, ``UNLIKE_RG``);
 - ``width_true_m``: its second axis's extent with the depth noise along the camera ray taken off;
+- ``rg``, ``locus_d``: its median chromaticity and how far (in g) it lies off the skin locus
+  (``hypotheses.off_locus``; the locus rule, ``LOCUS_MARGIN``);
 - whether it was followed, whether a healthy skeleton was there, its size.
 
 ``--sensor clean`` renders the episodes without sensor noise (``sensors.NOISE_SCALE``).
@@ -57,7 +59,7 @@ def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
     cv2.setNumThreads(1)
     cfg = load_config(ROOT / "config.yaml")
     from pipeline.sensors import NOISE_SCALE
-    from pipeline.skin.hypotheses import depth_sigma_m, principal
+    from pipeline.skin.hypotheses import depth_sigma_m, off_locus, principal
 
     ep = Episode(seed, index, "vga", cfg.source.fps, noise_scale=NOISE_SCALE.get(sensor, 1.0))
     rendered = [ep.render(i) for i in range(frames)]
@@ -108,6 +110,8 @@ def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
                          # The node's own measure (``Hypothesis.cover_fn``), as the patchy rule asks it.
                          "cover": h.cover_fn() if h.cover_fn is not None else None,
                          "across_m": image_across_m(p3), "face_d": face_d, "hand_d": hand_d, "face_min_d": face_min_d,
+                         "rg": None if h.rg_fn is None else [float(x) for x in h.rg_fn()],
+                         "locus_d": None if h.rg_fn is None else off_locus(h.rg_fn()),
                          "size_m": [float(x) for x in h.size], "width_true_m": true_width(p3, self._noise)})
         return out
 
@@ -122,14 +126,15 @@ def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
 
 
 def summary(rows: list[dict[str, Any]]) -> str:
-    from pipeline.skin.hypotheses import COVER_MIN, SLIVER_M, UNLIKE_RG
+    from pipeline.skin.hypotheses import COVER_MIN, LOCUS_MARGIN, SLIVER_M, UNLIKE_RG
     from pipeline.skin.node import UNLIKE_FACE_RG
 
     lines = []
     # A size or a share is judged below its limit (its lower percentiles matter); a colour distance
     # above it (its upper ones).
     for name, limit, above in (("cover", COVER_MIN, False), ("across_m", SLIVER_M, False),
-                               ("hand_d", UNLIKE_RG, True), ("face_min_d", UNLIKE_FACE_RG, True)):
+                               ("hand_d", UNLIKE_RG, True), ("face_min_d", UNLIKE_FACE_RG, True),
+                               ("locus_d", LOCUS_MARGIN, True)):
         q, side = ([50, 95, 99], "above") if above else ([5, 25, 50], "below")
         lines.append(f"{name} (limit {limit}): percentiles {'/'.join(map(str, q))}, share {side} the limit "
                      "(all / no skeleton)")

@@ -93,6 +93,29 @@ UNLIKE_RG = 0.03
 UNLIKE_DETAIL = ("unlike the hand followed until now (another colour: clothing?): only a healthy skeleton "
                  "hand can vouch for it")
 PIECE_DETAIL = "it goes on at both ends (no free end): only a healthy skeleton hand can vouch for it"
+# Skin's chromaticity lies in a narrow band, the skin locus, for every tone and under every common
+# light from horizon sunlight to daylight: melanin and blood and the light's colour temperature all
+# move it along the band, not out of it (Soriano, Martinkauppi, Huovinen and Laaksonen, "Adaptive
+# skin color modeling using the skin locus for selecting training pixels", Pattern Recognition 36(3),
+# 2003: g between two parabolas in r, measured from faces). A pixel colour test is a box in another
+# space, and lets through a red shirt's shaded folds 0.03-0.07 below the band. The band was measured
+# on one camera; the margin, LOCUS_MARGIN, allows for another's (suite seeds 1 and 4, 60 episodes
+# each: no hand candidate without a skeleton beyond 0.02 of it, the largest 0.011; of the candidates
+# on the body 8 and 27 % beyond 0.03). A candidate farther than that is weaker evidence, as a
+# patchy one is.
+LOCUS_UPPER = (-1.3767, 1.0743, 0.1452)  # g <= a r^2 + b r + c
+LOCUS_LOWER = (-0.776, 0.5601, 0.1766)  # g >= ...
+LOCUS_MARGIN = 0.03
+LOCUS_DETAIL = ("off the skin locus: a colour skin does not take under any common light (clothing?): only a "
+                "healthy skeleton hand can vouch for it")
+
+
+def off_locus(rg: np.ndarray) -> float:
+    """How far (in g) a chromaticity (r, g) lies outside the skin locus; 0 inside it."""
+    r, g = float(rg[0]), float(rg[1])
+    hi = (LOCUS_UPPER[0] * r + LOCUS_UPPER[1]) * r + LOCUS_UPPER[2]
+    lo = (LOCUS_LOWER[0] * r + LOCUS_LOWER[1]) * r + LOCUS_LOWER[2]
+    return max(lo - g, g - hi, 0.0)
 
 
 def depth_sigma_m(z_m: float, noise: float = 1.0) -> float:
@@ -134,6 +157,8 @@ class Hypothesis:
     cover_fn: Callable[[], float] | None = None
     _patchy: bool | None = None
     rg_fn: Callable[[], np.ndarray] | None = None  # its median chromaticity (``head.chroma``)
+    # Is its colour off the skin locus (``LOCUS_MARGIN``)? None: not judged (a face seen off it).
+    locus_fn: Callable[[], bool] | None = None
     # Is its colour unlike the followed hand's (``UNLIKE_RG``)? None: no hand's colour is known.
     unlike_fn: Callable[[], bool] | None = None
     # An extremity's two palm estimates, kept so that the followed hand's open-or-fist weight can be
@@ -158,7 +183,8 @@ class Hypothesis:
     def embedded(self) -> bool:
         """Weaker evidence than a hand in the air: patchy, or its outline a surface at its depth."""
         if self._embedded is None:
-            why = (PATCHY_DETAIL if self.patchy else UNLIKE_DETAIL if self.unlike_fn is not None and self.unlike_fn()
+            why = (PATCHY_DETAIL if self.patchy else LOCUS_DETAIL if self.locus_fn is not None and self.locus_fn()
+                   else UNLIKE_DETAIL if self.unlike_fn is not None and self.unlike_fn()
                    else self.embedded_fn() if self.embedded_fn is not None else None)
             self._embedded = why is not None
             if why is not None and self.reason is None and self.detail is None:

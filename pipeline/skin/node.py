@@ -25,6 +25,7 @@ from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, chroma, head_shape
 from pipeline.skin.hypotheses import (
     CUT_LONG,
+    LOCUS_MARGIN,
     UNLIKE_RG,
     BandGrid,
     GoesOn,
@@ -33,6 +34,7 @@ from pipeline.skin.hypotheses import (
     attached_points,
     hypotheses,
     leads_into,
+    off_locus,
     palm_centre,
     shape_score,
     skeleton_splits,
@@ -205,6 +207,16 @@ class HandColour:
 
 def _unlike(rg_fn: Callable[[], np.ndarray], hand: HandColour) -> bool:
     return dist(rg_fn(), hand.rg) > hand.limit()
+
+
+def _off_locus(rg_fn: Callable[[], np.ndarray]) -> bool:
+    return off_locus(rg_fn()) > LOCUS_MARGIN
+
+
+def _locus_judges(faces: list[np.ndarray]) -> bool:
+    """Does the skin locus judge candidates? Not when a face seen is off it: this light or this
+    camera puts skin off it (faces may only switch a colour rule off, as for ``HandColour``)."""
+    return not any(off_locus(f) > LOCUS_MARGIN for f in faces)
 
 
 def _unlike_every_face(rg: np.ndarray, faces: list[np.ndarray]) -> bool:
@@ -578,9 +590,12 @@ class SkinNode:
         self._face_rgs = [hd.face_rg for hd in heads if hd.face_rg is not None]
         if known is not None and self._face_rgs and _unlike_every_face(known.rg, self._face_rgs):
             known = self._hand_rg = None
+        locus = _locus_judges(self._face_rgs)
         for hy in hyps:
-            # Asked by the unlike test, again by the learning step for the followed hand: once.
+            # Asked by the locus and unlike tests, again by the learning step for the followed hand: once.
             hy.rg_fn = cache(partial(_rg_of, skin_px, hy.idx))
+            if locus:
+                hy.locus_fn = partial(_off_locus, hy.rg_fn)
             if known is not None and known.settled:
                 hy.unlike_fn = partial(_unlike, hy.rg_fn, known)
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)

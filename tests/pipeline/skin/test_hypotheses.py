@@ -436,6 +436,41 @@ def test_a_patch_of_clothing_that_passes_the_colour_test_in_parts_is_patchy() ->
     assert COVER_MIN < skin_cover(u[blob], v[blob], z3[blob], u, v, z3, blob) < 0.95
 
 
+# The Monk Skin Tone Scale (Ellis Monk, Google, 2022; CC BY 4.0: skintone.google), its ten tones
+# in sRGB: a set of skin colours from outside this project, lightest to darkest.
+MONK_TONES = ("f6ede4", "f3e7db", "f7ead0", "eadaba", "d7bd96", "a07e56", "825c43", "604134", "3a312a", "292420")
+
+
+def test_skin_of_every_tone_lies_on_the_skin_locus_and_a_red_shirts_folds_do_not() -> None:
+    """Every Monk tone, under a neutral light and one 25 % warmer or cooler, lies within half the margin
+    of the skin locus; a red or dark red shirt, which the pixel colour test passes where shaded,
+    lies beyond it under the neutral and the cooler light. Off it, a candidate is weaker evidence."""
+    from pipeline.skin.head import chroma
+    from pipeline.skin.hypotheses import LOCUS_DETAIL, LOCUS_MARGIN, off_locus
+
+    lights = (np.array([1.0, 1.0, 1.0]), np.array([1.25, 1.0, 0.75]), np.array([0.75, 1.0, 1.25]))
+
+    def lit(rgb: np.ndarray, light: np.ndarray) -> np.ndarray:
+        # Shaded from full light to a third of it: brightness varies, chromaticity does not.
+        shade = np.linspace(0.35, 1.0, 50)[:, None]
+        return np.clip(rgb * light * shade, 0, 255).astype(np.uint8)
+
+    for tone in MONK_TONES:
+        rgb = np.array([int(tone[i:i + 2], 16) for i in (0, 2, 4)], float)
+        for light in lights:
+            assert off_locus(chroma(lit(rgb, light))) < 0.5 * LOCUS_MARGIN, (tone, light)
+    # Under the warmer light a red shirt lies near the band's far tip (r 0.72-0.76, where it is 0.01
+    # wide), 0.026-0.029 below it: within the margin, not judged.
+    for shirt in ((172, 36, 42), (112, 30, 34)):
+        for light in (lights[0], lights[2]):
+            assert off_locus(chroma(lit(np.array(shirt, float), light))) > LOCUS_MARGIN, (shirt, light)
+    fold = lit(np.array([172.0, 36.0, 42.0]), lights[2])
+    h = Hypothesis(np.arange(3), np.zeros(3), 1.0, np.zeros(3), 0.0, 0.0, (0, 0, 1, 1), False, False, 0)
+    h.rg_fn = lambda: chroma(fold)
+    h.locus_fn = lambda: off_locus(chroma(fold)) > LOCUS_MARGIN
+    assert h.embedded and h.detail == LOCUS_DETAIL
+
+
 def test_pixels_failing_the_colour_test_on_a_fist_are_no_surface_it_goes_on_into() -> None:
     """A fist in the air at 0.85 m whose colour lies near a range limit: sensor noise makes one pixel
     in ten fail the colour test, scattered over it and its rim. Those are speckle on the skin, not a

@@ -318,3 +318,13 @@ def test_a_hand_colour_unlike_every_face_seen_is_not_learnt() -> None:
     assert node._hand_rg is None and not box.embedded
     node._learn_hand_colour(_F(), hyp(face))  # type: ignore[arg-type]
     assert node._hand_rg is not None  # a hand like a face seen is learnt
+
+
+def test_a_face_off_the_skin_locus_switches_the_locus_off() -> None:
+    """A face seen off the locus says this light or this camera puts skin off it: the locus then makes
+    no candidate weak. Faces on it, or none seen, leave it judging."""
+    from pipeline.skin.node import _locus_judges
+
+    assert _locus_judges([])
+    assert _locus_judges([np.array([0.42, 0.32])])  # a face of medium tone under a neutral light
+    assert not _locus_judges([np.array([0.42, 0.32]), np.array([0.30, 0.40])])  # one under a green cast
