@@ -55,7 +55,11 @@ from pipeline.geometry import dist
 from pipeline.skin.clusters import Clusters
 from pipeline.skin.depth import KINECT_SIGMA_A_M, KINECT_SIGMA_B_M, KINECT_SIGMA_Z0_M
 
-MAX_TIPS = 4
+# Tips looked for per region. A person joined into one region by a skin-coloured shirt sticks out at
+# both hands, both shoulders and the head's stub, and an object touching them adds its corners: at 4
+# a hand could be the fifth and never become a candidate (suite seed 1 episode 22: the hand below a
+# box it reached behind was lost for 34 frames to the other hand).
+MAX_TIPS = 6
 BAND_CUT_M = 0.03  # this near the depth band's limits, a candidate is cut by the band
 CUT_LONG = "cut, and already"  # that verdict's detail: the skin node takes it back for the followed hand
 CUT_MAX = 0.6  # a candidate cut by the image border that shows this much of a hand's length is more than one

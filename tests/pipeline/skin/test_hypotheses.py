@@ -68,6 +68,37 @@ def test_a_hand_joined_to_its_forearm_is_found_at_the_free_end() -> None:
     assert all(h.position[0] > 0.2 for h in hyps)  # the sleeve end is no candidate at all
 
 
+def test_a_hand_is_found_among_the_tips_of_a_region_with_five_more() -> None:
+    """A person joined into one region by a skin-coloured shirt, with an object touching them: five
+    limbs or corners stick out from the middle farther than the forearm with the fist does (found
+    first), and the fist is still a candidate (``MAX_TIPS``)."""
+    rng = np.random.default_rng(1)
+    parts = [np.stack([rng.uniform(-0.12, 0.12, 4000), rng.uniform(-0.12, 0.12, 4000), np.full(4000, 1.5)], 1)]
+    for ang, length in ((0.0, 0.55), (0.9, 0.5), (1.9, 0.52), (3.0, 0.5), (4.1, 0.53)):
+        t = rng.uniform(0.0, length, 2500)
+        w = rng.uniform(-0.035, 0.035, 2500)
+        d, n = np.array([np.cos(ang), np.sin(ang)]), np.array([-np.sin(ang), np.cos(ang)])
+        xy = t[:, None] * d + w[:, None] * n
+        parts.append(np.stack([xy[:, 0], xy[:, 1], np.full(2500, 1.5)], 1))
+    ang = 5.2
+    d, n = np.array([np.cos(ang), np.sin(ang)]), np.array([-np.sin(ang), np.cos(ang)])
+    t, w = rng.uniform(0.0, 0.3, 1500), rng.uniform(-0.035, 0.035, 1500)
+    xy = t[:, None] * d + w[:, None] * n
+    parts.append(np.stack([xy[:, 0], xy[:, 1], np.full(1500, 1.5)], 1))
+    th, ph = rng.uniform(-np.pi / 2, np.pi / 2, (2, 1500))
+    fist_c = 0.36 * d
+    parts.append(np.stack([fist_c[0] + 0.05 * np.sin(th) * np.cos(ph), fist_c[1] + 0.042 * np.sin(ph),
+                           1.5 - 0.035 * np.cos(th) * np.cos(ph)], 1))
+    pts = np.concatenate(parts).astype(np.float32)
+    pts[:, 2] += rng.normal(0, 0.001, len(pts)).astype(np.float32)
+    u = (525 * pts[:, 0] / pts[:, 2] + 320).astype(np.int64)
+    v = (525 * pts[:, 1] / pts[:, 2] + 240).astype(np.int64)
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    assert cl.count == 1
+    hyps = hypotheses(pts, u, v, cl, lambda i: np.zeros(i.size, bool), (480, 640), CFG, 0.0)
+    assert min(float(np.linalg.norm(h.position[:2] - fist_c)) for h in hyps) < 0.06
+
+
 def _goes_on(pts: np.ndarray, touching: np.ndarray, offset_uv: tuple[float, float]) -> GoesOn:
     """The shoulder end goes on (a cut); the points ``touching`` meet a same-depth non-skin surface
     that lies towards ``offset_uv`` on the image."""
