@@ -498,7 +498,10 @@ def _region_graph(cl: Clusters, k: int) -> tuple[np.ndarray, csr_matrix]:
     e = e[cl.voxel_label[e[:, 0]] == k] if e.size else e.reshape(0, 2)
     a, b = local[e[:, 0]], local[e[:, 1]]
     wts = np.linalg.norm(cl.centroids[e[:, 0]] - cl.centroids[e[:, 1]], axis=1) + 1e-6
-    g = csr_matrix((wts, (a, b)), shape=(vox.size, vox.size))
+    # Both directions at once, for ``dijkstra(directed=True)``: the undirected search builds the
+    # transpose and converts the graph on every call (a third of its cost; the same distances).
+    g = csr_matrix((np.concatenate([wts, wts]), (np.concatenate([a, b]), np.concatenate([b, a]))),
+                   shape=(vox.size, vox.size))
     return vox, g
 
 
@@ -526,7 +529,7 @@ def extremities(cl: Clusters, k: int, goes_on: Callable[[np.ndarray, np.ndarray,
     cent = cl.centroids[vox]
     weight = cl.voxel_points[vox].astype(np.float64)
     mid = int(np.argmin(np.linalg.norm(cent - (weight[:, None] * cent).sum(axis=0) / weight.sum(), axis=1)))
-    d = dijkstra(g, directed=False, indices=mid)
+    d = dijkstra(g, directed=True, indices=mid)
     d = np.where(np.isfinite(d), d, 0.0)
     from_mid = d.copy()
     tips: list[Tip] = []
@@ -539,7 +542,7 @@ def extremities(cl: Clusters, k: int, goes_on: Callable[[np.ndarray, np.ndarray,
         # is most of a hand's length from the tips already found.
         if len(tips) == MAX_TIPS or d[t] < 0.6 * L or from_mid[t] < reach:
             break
-        dt = dijkstra(g, directed=False, indices=t)
+        dt = dijkstra(g, directed=True, indices=t)
         if from_mid[dt <= 0.03].max() > from_mid[t] + 0.005:
             # Not a geodesic extremum (the side of a limb, farther along it goes on): not a tip.
             d = np.minimum(d, np.where(np.isfinite(dt), dt, np.inf))
