@@ -58,7 +58,7 @@ from pipeline.skin.depth import KINECT_SIGMA_A_M, KINECT_SIGMA_B_M, KINECT_SIGMA
 # Tips looked for per region. A person joined into one region by a skin-coloured shirt sticks out at
 # both hands, both shoulders and the head's stub, and an object touching them adds its corners: at 4
 # a hand could be the fifth and never become a candidate (suite seed 1 episode 22: the hand below a
-# box it reached behind was lost for 34 frames to the other hand).
+# box it reached behind was lost for 33 frames to the other hand).
 MAX_TIPS = 6
 BAND_CUT_M = 0.03  # this near the depth band's limits, a candidate is cut by the band
 CUT_LONG = "cut, and already"  # that verdict's detail: the skin node takes it back for the followed hand
@@ -105,8 +105,10 @@ PIECE_DETAIL = "it goes on at both ends (no free end): only a healthy skeleton h
 # space, and lets through a red shirt's shaded folds 0.03-0.07 below the band. The band was measured
 # on one camera; the margin, LOCUS_MARGIN, allows for another's (suite seeds 1 and 4, 60 episodes
 # each: no hand candidate without a skeleton beyond 0.02 of it, the largest 0.011; of the candidates
-# on the body 8 and 27 % beyond 0.03). A candidate farther than that is weaker evidence, as a
-# patchy one is.
+# on the body 8 and 27 % beyond 0.03; the ten tones of the Monk skin tone scale, lit 25 % warmer or
+# cooler, within 0.015). A candidate farther than that is weaker evidence, as a patchy one is. A face
+# seen off the band says this light or this camera puts skin off it: then it judges nothing
+# (``node._locus_judges``).
 LOCUS_UPPER = (-1.3767, 1.0743, 0.1452)  # g <= a r^2 + b r + c
 LOCUS_LOWER = (-0.776, 0.5601, 0.1766)  # g >= ...
 LOCUS_MARGIN = 0.03
