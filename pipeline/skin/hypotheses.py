@@ -124,6 +124,11 @@ def off_locus(rg: np.ndarray) -> float:
     return max(lo - g, g - hi, 0.0)
 
 
+def beyond_locus(rg: np.ndarray) -> bool:
+    """Is a chromaticity farther off the skin locus than ``LOCUS_MARGIN``?"""
+    return off_locus(rg) > LOCUS_MARGIN
+
+
 def depth_sigma_m(z_m: float, noise: float = 1.0) -> float:
     """Kinect-class depth noise (standard deviation) at ``z_m``, times ``noise`` (the sensor's own
     against that model: ``depth.noise_scale``; 0 for a noise-free one)."""

@@ -25,16 +25,15 @@ from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, chroma, head_shape
 from pipeline.skin.hypotheses import (
     CUT_LONG,
-    LOCUS_MARGIN,
     UNLIKE_RG,
     BandGrid,
     GoesOn,
     Hypothesis,
     OpenOrFist,
     attached_points,
+    beyond_locus,
     hypotheses,
     leads_into,
-    off_locus,
     palm_centre,
     shape_score,
     skeleton_splits,
@@ -210,13 +209,13 @@ def _unlike(rg_fn: Callable[[], np.ndarray], hand: HandColour) -> bool:
 
 
 def _off_locus(rg_fn: Callable[[], np.ndarray]) -> bool:
-    return off_locus(rg_fn()) > LOCUS_MARGIN
+    return beyond_locus(rg_fn())
 
 
 def _locus_judges(faces: list[np.ndarray]) -> bool:
     """Does the skin locus judge candidates? Not when a face seen is off it: this light or this
     camera puts skin off it (faces may only switch a colour rule off, as for ``HandColour``)."""
-    return not any(off_locus(f) > LOCUS_MARGIN for f in faces)
+    return not any(beyond_locus(f) for f in faces)
 
 
 def _unlike_every_face(rg: np.ndarray, faces: list[np.ndarray]) -> bool:

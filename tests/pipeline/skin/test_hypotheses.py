@@ -477,7 +477,7 @@ def test_skin_of_every_tone_lies_on_the_skin_locus_and_a_red_shirts_folds_do_not
     of the skin locus; a red or dark red shirt, which the pixel colour test passes where shaded,
     lies beyond it under the neutral and the cooler light. Off it, a candidate is weaker evidence."""
     from pipeline.skin.head import chroma
-    from pipeline.skin.hypotheses import LOCUS_DETAIL, LOCUS_MARGIN, off_locus
+    from pipeline.skin.hypotheses import LOCUS_DETAIL, LOCUS_MARGIN, beyond_locus, off_locus
 
     lights = (np.array([1.0, 1.0, 1.0]), np.array([1.25, 1.0, 0.75]), np.array([0.75, 1.0, 1.25]))
 
@@ -498,7 +498,7 @@ def test_skin_of_every_tone_lies_on_the_skin_locus_and_a_red_shirts_folds_do_not
     fold = lit(np.array([172.0, 36.0, 42.0]), lights[2])
     h = Hypothesis(np.arange(3), np.zeros(3), 1.0, np.zeros(3), 0.0, 0.0, (0, 0, 1, 1), False, False, 0)
     h.rg_fn = lambda: chroma(fold)
-    h.locus_fn = lambda: off_locus(chroma(fold)) > LOCUS_MARGIN
+    h.locus_fn = lambda: beyond_locus(chroma(fold))
     assert h.embedded and h.detail == LOCUS_DETAIL
 
 
