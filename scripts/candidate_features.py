@@ -18,6 +18,9 @@ the labelled surface nearest it, as the suite scores a wrong position):
 - ``width_true_m``: its second axis's extent with the depth noise along the camera ray taken off;
 - ``rg``, ``locus_d``: its median chromaticity and how far (in g) it lies off the skin locus
   (``hypotheses.off_locus``; the locus rule, ``LOCUS_MARGIN``);
+- ``occluded``: the share of its outline next to a depth-band pixel more than 5 cm nearer, its own
+  points left out and every other one counted (``occluded_share``; the node's own test is
+  ``hypotheses.goes_behind``, ``OCCLUDED_MAX``), and whether it is an ``extremity``;
 - whether it was followed, whether a healthy skeleton was there, its size.
 
 ``--sensor clean`` renders the episodes without sensor noise (``sensors.NOISE_SCALE``).
@@ -41,6 +44,32 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+
+def occluded_share(cand: Any, skin: Any, idx: Any, stride: int, c: int = 2, margin_m: float = 0.05) -> float:
+    """The share of a candidate's outline (its points with a grid cell within ``c`` that holds none
+    of them) next to a depth-band pixel more than ``margin_m`` nearer than the point, its own points
+    left out but every other one counted (the same region's torso too)."""
+    from scipy.ndimage import binary_erosion, minimum_filter
+
+    cu, cv, cz = cand
+    su, sv, sz = skin
+    pu, pv, pz = su[idx] // stride, sv[idx] // stride, sz[idx]
+    gu0, gv0 = int(pu.min()) - c, int(pv.min()) - c
+    w, h = int(pu.max()) - gu0 + c + 1, int(pv.max()) - gv0 + c + 1
+    bu, bv = cu // stride - gu0, cv // stride - gv0
+    inside = (bu >= 0) & (bu < w) & (bv >= 0) & (bv < h)
+    near = np.full((h, w), np.inf)
+    np.minimum.at(near, (bv[inside], bu[inside]), cz[inside])
+    own = np.zeros((h, w), dtype=bool)
+    own[pv - gv0, pu - gu0] = True
+    near[own] = np.inf
+    nearest = minimum_filter(near, size=2 * c + 1, mode="constant", cval=np.inf)
+    outline = own & ~binary_erosion(own, structure=np.ones((2 * c + 1, 2 * c + 1)), border_value=0)
+    on = outline[pv - gv0, pu - gu0]
+    if not on.any():
+        return 0.0
+    return float((nearest[pv - gv0, pu - gu0][on] < pz[on] - margin_m).mean())
 
 
 def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
@@ -93,6 +122,8 @@ def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
                 c = landed_on(h.position, truth.points, truth.classes, True)
                 label = CLASSES[c] if c >= 0 else "none"
             p3 = back_project(su[h.idx], sv[h.idx], sz[h.idx], frame.K)
+            stride = max(1, round(cfg_.skin.stride * frame.shape[1] / 640))
+            occ = occluded_share(s.cand, s.skin, h.idx, stride) if s.cand is not None else None
             faces = [t for t in self.heads.tracks if t.face_rg is not None]
             face_d = None
             if faces and h.rg_fn is not None:
@@ -112,6 +143,7 @@ def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
                          "across_m": image_across_m(p3), "face_d": face_d, "hand_d": hand_d, "face_min_d": face_min_d,
                          "rg": None if h.rg_fn is None else [float(x) for x in h.rg_fn()],
                          "locus_d": None if h.rg_fn is None else off_locus(h.rg_fn()),
+                         "occluded": occ, "extremity": bool(h.extremity),
                          "size_m": [float(x) for x in h.size], "width_true_m": true_width(p3, self._noise)})
         return out
 
@@ -126,7 +158,7 @@ def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
 
 
 def summary(rows: list[dict[str, Any]]) -> str:
-    from pipeline.skin.hypotheses import COVER_MIN, LOCUS_MARGIN, SLIVER_M, UNLIKE_RG
+    from pipeline.skin.hypotheses import COVER_MIN, LOCUS_MARGIN, OCCLUDED_MAX, SLIVER_M, UNLIKE_RG
     from pipeline.skin.node import UNLIKE_FACE_RG
 
     lines = []
@@ -134,7 +166,7 @@ def summary(rows: list[dict[str, Any]]) -> str:
     # above it (its upper ones).
     for name, limit, above in (("cover", COVER_MIN, False), ("across_m", SLIVER_M, False),
                                ("hand_d", UNLIKE_RG, True), ("face_min_d", UNLIKE_FACE_RG, True),
-                               ("locus_d", LOCUS_MARGIN, True)):
+                               ("locus_d", LOCUS_MARGIN, True), ("occluded", OCCLUDED_MAX, True)):
         q, side = ([50, 95, 99], "above") if above else ([5, 25, 50], "below")
         lines.append(f"{name} (limit {limit}): percentiles {'/'.join(map(str, q))}, share {side} the limit "
                      "(all / no skeleton)")

@@ -71,6 +71,33 @@ HAND_DEPTH_M = 0.08
 SEEN_AREA_M2 = 4e-4
 
 
+PALM_HALF_M = 0.04  # ``covered_at``: a palm's half width
+COVER_NEARER_M = 0.05  # ... a surface this much nearer than the point covers it
+
+
+def covered_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> bool:
+    """Does a nearer surface cover the palm-sized patch where ``p_m`` (a predicted palm centre,
+    camera frame) projects: most of its pixels with depth (a quarter at least) more than
+    ``COVER_NEARER_M`` in front of it? Unlike ``hidden_at`` (a skeleton joint, a hand's length of
+    uncertainty round it), this asks where a tracked palm is predicted to the centimetre."""
+    z = float(p_m[2])
+    if z <= 0.1:
+        return False
+    h, w = depth_mm.shape
+    u = K[0, 0] * float(p_m[0]) / z + K[0, 2]
+    v = K[1, 1] * float(p_m[1]) / z + K[1, 2]
+    r = max(1, round(PALM_HALF_M * float(K[0, 0]) / z))
+    u0, u1 = max(0, int(np.floor(u)) - r), min(w, int(np.floor(u)) + r + 1)
+    v0, v1 = max(0, int(np.floor(v)) - r), min(h, int(np.floor(v)) + r + 1)
+    if u0 >= u1 or v0 >= v1:
+        return False
+    win = depth_mm[v0:v1, u0:u1]
+    valid = win[win > 0]
+    if valid.size < 0.25 * (2 * r + 1) ** 2:
+        return False
+    return bool(np.count_nonzero(valid < (z - COVER_NEARER_M) * 1000.0) >= HIDDEN_FRACTION * valid.size)
+
+
 def hidden_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> str | None:
     """Why the point ``p_m`` (a hand joint, camera frame) cannot be seen in this depth image, or
     None when it may be: outside the image by more than a hand's length, or hidden behind a nearer

@@ -27,6 +27,10 @@ A skin region (a Euclidean cluster of skin points) is not yet a hand:
   but never start or take over a track unless a healthy skeleton hand vouches for it; so is a
   patchy one (``skin_cover``: less than ``COVER_MIN`` of its image box, at its depth, passes the
   colour test: skin-coloured clothing passes only where lit or shaded, a hand nearly all over);
+- a candidate whose outline lies next to a nearer surface by more than ``OCCLUDED_MAX`` (its own
+  region's nearer parts counted: the torso of a person in a skin-coloured shirt) goes on behind it:
+  a limb whose hand is hidden (an elbow, the forearm bent behind the back), weaker evidence as an
+  embedded one is (``goes_behind``);
 - a flat candidate less than ``SLIVER_M`` across on the image is a sliver of a surface seen at a
   grazing angle (a box's top), too small for a hand however long it is in depth;
 - where a healthy skeleton puts a hand that no candidate stands for, the region reaching it is split
@@ -96,6 +100,18 @@ PATCHY_DETAIL = ("patchy: much of the surface at its depth in its box is not ski
 UNLIKE_RG = 0.03
 UNLIKE_DETAIL = ("unlike the hand followed until now (another colour: clothing?): only a healthy skeleton "
                  "hand can vouch for it")
+# A hand is a free end: its outline meets the air, or surfaces at or behind its depth (the chest it
+# lies in front of). A limb whose hand is out of sight goes on behind a nearer surface (the elbow of
+# an arm bent behind the back, its forearm hidden by the torso; an upper arm going behind a box): a
+# share of its outline lies next to a surface more than OCCLUDER_M nearer, that candidate's own points
+# left out and every other one counted, its own region's too (the torso of a person whose shirt is
+# skin-coloured). Measured before the rule (suite seed 1, 60 episodes, every valid candidate with no
+# skeleton): hands 1 % beyond a fifth of their outline (followed ones 0.2 %, their 99th percentile
+# 0.03), candidates on the body 18 % (the followed ones, the false followers, 59 %). A candidate
+# beyond OCCLUDED_MAX is weaker evidence, as a patchy one is.
+OCCLUDED_MAX = 0.2
+OCCLUDED_DETAIL = ("goes on behind a nearer surface (a limb whose hand is hidden?): only a healthy skeleton hand "
+                   "can vouch for it")
 PIECE_DETAIL = "it goes on at both ends (no free end): only a healthy skeleton hand can vouch for it"
 # Skin's chromaticity lies in a narrow band, the skin locus, for every tone and under every common
 # light from horizon sunlight to daylight: melanin and blood and the light's colour temperature all
@@ -172,6 +188,8 @@ class Hypothesis:
     locus_fn: Callable[[], bool] | None = None
     # Is its colour unlike the followed hand's (``UNLIKE_RG``)? None: no hand's colour is known.
     unlike_fn: Callable[[], bool] | None = None
+    # Does it go on behind a nearer surface (``OCCLUDED_MAX``)? None: not judged.
+    behind_fn: Callable[[], bool] | None = None
     # An extremity's two palm estimates, kept so that the followed hand's open-or-fist weight can be
     # taken over its last frames (``OpenOrFist``), not this one alone: the open hand's palm
     # (``open_palm_surface``), the median of what is seen (a fist's), and the variance that weighs them.
@@ -196,6 +214,7 @@ class Hypothesis:
         if self._embedded is None:
             why = (PATCHY_DETAIL if self.patchy else LOCUS_DETAIL if self.locus_fn is not None and self.locus_fn()
                    else UNLIKE_DETAIL if self.unlike_fn is not None and self.unlike_fn()
+                   else OCCLUDED_DETAIL if self.behind_fn is not None and self.behind_fn()
                    else self.embedded_fn() if self.embedded_fn is not None else None)
             self._embedded = why is not None
             if why is not None and self.reason is None and self.detail is None:
@@ -730,6 +749,15 @@ def _hidden_at_an_end(ends: Ends, goes_on: GoesOn) -> bool:
     """Is one end of a region's long axis hidden (a nearer surface, the image or search-region
     border): it may go on behind, so what is seen is the least it measures."""
     return any(goes_on.edge[sel].mean() > CONTINUES_MAX for sel, _ in ends)
+
+
+def goes_behind(g: GoesOn) -> bool:
+    """Does the outline of the points of ``g`` (one candidate's, none other left out) lie next to a
+    nearer surface by more than ``OCCLUDED_MAX``?"""
+    if g.occluded is None:
+        return False
+    b = g.boundary if g.boundary is not None else np.ones(g.occluded.size, dtype=bool)
+    return bool(b.sum() >= 4 and float(g.occluded[b].mean()) > OCCLUDED_MAX)
 
 
 def _embedded_fn(g: GoesOn | None, sel: np.ndarray,

@@ -26,13 +26,15 @@ starts nor takes over a track; a candidate
 embedded in a surface at its depth or a nearer one (``Hypothesis.embedded``) can go on being the
 followed hand (within the bare gate) but never start or take over without a healthy skeleton hand
 agreeing, and a followed hand that stays patchy (``Hypothesis.patchy``: skin in parts only) for
-``hand.confirm_frames`` searches with no skeleton hand on it is let go; the original's "nearest the
-robot" choice is kept among the hands that did.
+``hand.confirm_frames`` searches with no skeleton hand on it is let go. A followed hand that goes
+out of sight behind a nearer surface is hidden there, not gone: what is left in view beside it (its
+own elbow) is not taken for it or for a new hand for a while (``Hidden``). The original's "nearest
+the robot" choice is kept among the hands that did.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -108,6 +110,33 @@ LIMB_INSIDE = 0.8
 LIMB_DETAIL = "inside a limb seen whole a moment ago with no hand end in sight: a piece of it"
 
 
+# The followed hand gone out of sight where a nearer surface now covers its predicted place
+# (``depth.covered_at``: most of a palm-sized patch there 5 cm or more in front of it) is hidden
+# there (behind the back, the body, an object), not moved away: what is still seen beside it is its
+# own arm (the elbow of an arm bent behind the back), coloured like it and ending in a free end like
+# it. So while it is hidden where predicted, its track does not stretch its grown gate (only
+# ``hand.gate_m`` round the prediction counts); and if it was so in the first frame it was missed,
+# for DENIAL_KEEP_S from then a candidate within HIDDEN_ARM_M of that place, beyond ``hand.gate_m``
+# of it, continues, starts or takes over no track unless a healthy skeleton hand agrees with it. The
+# hand coming back out near where it went in, and a hand farther off, are not held.
+# Palm centre to the middle of the elbow's stub: an adult forearm (26-29 cm, elbow to wrist), the
+# palm centre 6-7 cm beyond the wrist, the stub's own centre a few cm above the elbow.
+HIDDEN_ARM_M = 0.40
+HIDDEN_DETAIL = "beside where the followed hand went out of sight behind a nearer surface: its own arm"
+
+
+@dataclass
+class Hidden:
+    """Where a followed hand went out of sight behind a nearer surface, when, and its track."""
+
+    position_m: np.ndarray
+    t: float
+    track: int | None
+
+    def beside(self, p: np.ndarray, gate_m: float) -> bool:
+        return gate_m < dist(p, self.position_m) <= HIDDEN_ARM_M
+
+
 @dataclass
 class Limb:
     """Where a limb with no hand end in sight was seen: its image box, depth and when last seen."""
@@ -164,6 +193,7 @@ class HandIdentity:
         self.patchy_run = 0  # searches in a row the followed hand was patchy with no skeleton hand on it
         self.denials: list[Denial] = []  # the skeleton's verdicts that still hold
         self.limbs: list[Limb] = []  # limbs with no hand end in sight, and where
+        self.hidden: list[Hidden] = []  # where followed hands went out of sight behind a nearer surface
         self._next = 1
 
     def reset(self) -> None:
@@ -171,6 +201,7 @@ class HandIdentity:
         self.tentative = {}
         self.denials = []
         self.limbs = []
+        self.hidden = []
         self.misses = 0
         self.patchy_run = 0
 
@@ -231,6 +262,17 @@ class HandIdentity:
                 self.denials[j].seen(others[i], t)
                 self._deny(others[i], out)
 
+    def _beside_hidden(self, t: float, valid: Sequence[Hypothesis], prediction: tuple[np.ndarray, np.ndarray] | None,
+                       skeleton_hands: Sequence[np.ndarray], cfg: HandConfig) -> set[int]:
+        """The ``id`` of every valid candidate beside where the followed hand went out of sight
+        (``Hidden``), not at its prediction and no healthy skeleton hand agreeing with it."""
+        self.hidden = [z for z in self.hidden if t - z.t <= DENIAL_KEEP_S]
+        if not self.hidden:
+            return set()
+        return {id(h) for h in valid
+                if any(z.beside(h.position, cfg.gate_m) for z in self.hidden) and not _agrees(h, skeleton_hands)
+                and not (prediction is not None and dist(h.position, prediction[0]) <= cfg.gate_m)}
+
     @staticmethod
     def _deny(h: Hypothesis, out: set[int]) -> None:
         out.add(id(h))
@@ -238,12 +280,13 @@ class HandIdentity:
 
     def choose(self, t: float, hyps: Sequence[Hypothesis], prediction: tuple[np.ndarray, np.ndarray] | None,
                robot_m: np.ndarray, skeleton_hands: Sequence[np.ndarray], covered: object, cfg: HandConfig,
-               lost_after_s: float) -> Hypothesis | None:
+               lost_after_s: float, hidden: Callable[[np.ndarray], bool] | None = None) -> Hypothesis | None:
         """The followed hand among the valid ``hyps`` of this frame (None: not seen this frame).
 
         ``prediction`` is the followed track's (position, covariance) at ``t`` (None: no track);
-        ``covered(p)`` says whether this frame's search covered position ``p``. Every hypothesis gets
-        its ``track`` and ``confirmed``; the one returned is the followed hand."""
+        ``covered(p)`` says whether this frame's search covered position ``p``; ``hidden(p)`` whether
+        a nearer surface covers it in this frame's depth image (None: never asked). Every hypothesis
+        gets its ``track`` and ``confirmed``; the one returned is the followed hand."""
         valid = [h for h in hyps if h.reason is None]
         self.switched = False
         followed: Hypothesis | None = None
@@ -254,6 +297,21 @@ class HandIdentity:
         # beside its own bare forearm); one that was lost does not come back as a piece of the limb.
         cont_denied = denied | pieces if self.misses else denied
         denied = denied | pieces
+        # Beside where the followed hand went out of sight: not that hand, nor a new one.
+        beside = self._beside_hidden(t, valid, prediction, skeleton_hands, cfg)
+        cont_denied = cont_denied | beside
+        denied = denied | beside
+        for h in valid:
+            if id(h) in beside:
+                h.detail = h.detail or HIDDEN_DETAIL
+        hid: bool | None = None
+
+        def hidden_now() -> bool:  # is the prediction hidden? (asked at most once a frame)
+            nonlocal hid
+            if hid is None:
+                hid = prediction is not None and hidden is not None and hidden(prediction[0])
+            return hid
+
         if prediction is None:
             self.followed_id = None
         elif valid:
@@ -265,6 +323,8 @@ class HandIdentity:
             # What a healthy skeleton said is no hand does not become the hand by drifting onto it.
             dist_h = [(dist(h.position, pos), h) for h in valid if id(h) not in cont_denied]
             inside = [(dd, h) for dd, h in dist_h if dd <= cfg.gate_m or (dd <= gate and not h.embedded)]
+            if inside and min(dd for dd, _ in inside) > cfg.gate_m and hidden_now():
+                inside = []  # hidden where predicted: it is there, unseen; what lies farther is not it
             if inside:
                 followed = min(inside, key=lambda x: x[0])[1]
                 # Patchy (skin in parts only: clothing) in as many searches in a row as a new hand
@@ -277,9 +337,17 @@ class HandIdentity:
                     valid = [h for h in valid if h is not followed]
                     followed = None
             if followed is not None:
+                self.hidden = [z for z in self.hidden if z.track != self.followed_id]  # back in sight
                 if followed.detail == LIMB_DETAIL:
                     followed.detail = None  # kept through the limb's box: it is the followed hand
                 followed.track, followed.confirmed = self.followed_id, True
+
+        # Gone where a nearer surface covers its prediction, in the first frame it is missed (not where
+        # it was last seen: a hand reaching towards the camera covers that place itself; nor later, when
+        # the prediction has drifted on with the last velocity, behind the hand's own surface).
+        if (followed is None and prediction is not None and self.misses == 0
+                and not any(z.track == self.followed_id for z in self.hidden) and hidden_now()):
+            self.hidden.append(Hidden(prediction[0].copy(), t, self.followed_id))
 
         # Everything else: tentative tracks.
         for tr in self.tentative.values():
@@ -404,6 +472,8 @@ class HandIdentity:
         self.switched = True
         self.misses = 0
         self.patchy_run = 0
+        # A hand taken up where one went out of sight is that hand, back.
+        self.hidden = [z for z in self.hidden if dist(h.position, z.position_m) > cfg.gate_m]
         tid = h.track if h.track is not None else self._new_id()
         self.tentative.pop(tid, None)
         self.followed_id = tid

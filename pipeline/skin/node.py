@@ -19,7 +19,7 @@ from pipeline.skin.adaptive import ThresholdTuner
 from pipeline.skin.calibrate import PersonCalibrator, face_pixels, model_of
 from pipeline.skin.clusters import euclidean_clusters
 from pipeline.skin.colour import PersonModel, balance, person_mask, skin_mask, white_balance_gains
-from pipeline.skin.depth import back_project, depth_candidates, hidden_at, noise_scale, pixels_at
+from pipeline.skin.depth import back_project, covered_at, depth_candidates, hidden_at, noise_scale, pixels_at
 from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, chroma, head_shape
@@ -32,6 +32,7 @@ from pipeline.skin.hypotheses import (
     OpenOrFist,
     attached_points,
     beyond_locus,
+    goes_behind,
     hypotheses,
     leads_into,
     palm_centre,
@@ -206,6 +207,10 @@ class HandColour:
 
 def _unlike(rg_fn: Callable[[], np.ndarray], hand: HandColour) -> bool:
     return dist(rg_fn(), hand.rg) > hand.limit()
+
+
+def _goes_behind(continues: Callable[[np.ndarray], GoesOn], idx: np.ndarray) -> bool:
+    return goes_behind(continues(idx))
 
 
 def _off_locus(rg_fn: Callable[[], np.ndarray]) -> bool:
@@ -597,6 +602,8 @@ class SkinNode:
                 hy.locus_fn = partial(_off_locus, hy.rg_fn)
             if known is not None and known.settled:
                 hy.unlike_fn = partial(_unlike, hy.rg_fn, known)
+            # Its own points only, so that its own region's nearer parts (a torso) count as occluders.
+            hy.behind_fn = partial(_goes_behind, continues, hy.idx)
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
         leads_into(hyps, pts, su, sv, cl, stride, None if arms is None else partial(_vouches, arms, hyps))
 
@@ -620,8 +627,9 @@ class SkinNode:
                 pred: tuple[np.ndarray, np.ndarray] | None) -> _Search:
         """The identity step: which candidate is the followed hand; the result with its candidates."""
         robot = np.asarray(cfg.robot.camera_position_m)
+        hidden = partial(covered_at, frame.depth_mm, frame.K)
         chosen = self.identity.choose(frame.stamp_s, s.hyps, pred, robot, arms.hands if arms is not None else [],
-                                      s.covered, cfg.hand, cfg.track.lost_after_s)
+                                      s.covered, cfg.hand, cfg.track.lost_after_s, hidden)
         if chosen is not None:
             chosen.position = self.shape.place(frame.stamp_s, self.identity.followed_id, chosen)
         cands = self._candidates(cfg, s.hyps, chosen, robot)

@@ -24,6 +24,7 @@ from pipeline.skin.hypotheses import (
     attached_points,
     depth_sigma_m,
     fist_weight,
+    goes_behind,
     hypotheses,
     image_across_m,
     is_box,
@@ -423,6 +424,26 @@ def test_a_patch_whose_outline_is_a_surface_at_its_depth_is_embedded() -> None:
     assert not g.embedded(np.arange(n))
     attached[:16] = True  # a shade fold of a shirt: the shirt all round it
     assert g.embedded(np.arange(n))
+
+
+def test_an_elbow_whose_forearm_goes_behind_the_torso_goes_behind_and_a_fist_before_the_chest_does_not() -> None:
+    # A 10 cm blob of skin 2.2 m away with a torso beside it: 20 cm nearer (the elbow of an arm bent
+    # behind the back of a person leaning towards the camera), or 20 cm farther (a fist held in front
+    # of the chest). The torso is skin too (a skin-coloured shirt: the same region), and still counts.
+    vv, uu = np.mgrid[200:224:2, 200:224:2]
+    u, v = uu.ravel(), vv.ravel()
+    z = np.full(u.size, 2.2, np.float32)
+    tu, tv = np.mgrid[224:260:2, 190:240:2]
+    for torso_z, expected in ((2.0, True), (2.4, False)):
+        bu, bv = np.concatenate([u, tu.ravel()]), np.concatenate([v, tv.ravel()])
+        bz = np.concatenate([z, np.full(tu.size, torso_z, np.float32)])
+        grid = BandGrid.of(bu, bv, bz, np.ones(bu.size, bool), (480, 640), 2)
+        same, hidden, off, outline = attached_points(u, v, z, grid)
+        g = GoesOn(hidden, same, off, outline, hidden)
+        assert goes_behind(g) == expected
+        assert 0.2 < hidden[outline].mean() < 0.4 if expected else not hidden.any()
+    # Asked with no occlusion known, nothing goes behind.
+    assert not goes_behind(GoesOn.of(np.zeros(8, bool)))
 
 
 def test_the_top_of_a_box_seen_at_a_grazing_angle_is_a_sliver_and_a_hand_edge_on_is_not() -> None:

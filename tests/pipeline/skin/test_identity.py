@@ -192,6 +192,46 @@ def test_an_embedded_candidate_continues_the_track_only_near_its_prediction() ->
     assert HandIdentity().choose(0.0, [near], grown, ROBOT, [], everywhere, CFG, 0.5) is not None
 
 
+def test_beside_where_the_followed_hand_went_behind_a_nearer_surface_is_its_own_arm() -> None:
+    """The followed hand goes out of sight where a nearer surface now covers it (behind the back):
+    the elbow left in view 25 cm from it, a free end, is never taken up while the memory lasts,
+    however long it is seen; without the depth image's word (no nearer surface there) it is, as any
+    confirmed candidate; a hand coming back out where the hand went in, and one 60 cm off, are."""
+    hand = np.array([0.0, 0.3, 2.2])
+    elbow, far, back = (0.1, 0.07, 2.2), (0.6, 0.3, 2.2), (0.02, 0.32, 2.2)
+
+    def run(covered: bool, late: tuple[float, float, float] | None = None) -> list[Hypothesis | None]:
+        ident = HandIdentity()
+        for k in range(5):
+            ident.choose(k * 0.033, [hyp(tuple(hand)), hyp(elbow)], None if k == 0 else (hand, COV), ROBOT, [],
+                         everywhere, CFG, 0.5, lambda p: covered)
+        out = []
+        for k in range(40):
+            seen = [hyp(elbow)] + ([hyp(late)] if late is not None and k >= 30 else [])
+            pred = (hand, COV) if k < 15 else None  # the track is forgotten after lost_after_s
+            out.append(ident.choose((5 + k) * 0.033, seen, pred, ROBOT, [], everywhere, CFG, 0.5, lambda p: covered))
+        return out
+
+    assert all(g is None for g in run(covered=True))
+    assert any(g is not None and np.allclose(g.position, elbow) for g in run(covered=False))
+    for late in (back, far):
+        got = run(covered=True, late=late)
+        assert all(g is None for g in got[:30])
+        assert any(g is not None and np.allclose(g.position, late) for g in got[30:]), late
+
+
+def test_a_hand_hidden_where_predicted_does_not_stretch_its_gate() -> None:
+    # Unseen for a while, the track's gate has grown to 40 cm. Where a nearer surface covers the
+    # prediction, a candidate 20 cm from it is not the hand (only the bare 10 cm gate holds then);
+    # where nothing covers it, it is (the hand moved fast).
+    grown = (np.array([0.0, 0.0, 2.0]), np.eye(3) * 0.1**2)
+    for covered, expected in ((True, False), (False, True)):
+        ident = HandIdentity()
+        ident.followed_id = 1
+        got = ident.choose(0.0, [hyp((0.0, 0.2, 2.0))], grown, ROBOT, [], everywhere, CFG, 0.5, lambda p, c=covered: c)
+        assert (got is not None) == expected
+
+
 def boxed(p: tuple[float, float, float], bbox: tuple[int, int, int, int], reason: str | None = None) -> Hypothesis:
     h = hyp(p)
     h.bbox, h.reason = bbox, reason
@@ -364,3 +404,20 @@ def test_the_arm_left_in_view_is_not_the_hand_that_went_behind_the_back() -> Non
     frames = run(ep, 90)
     hidden = [res.object_m is not None for _, truth, res in frames if truth.hand_px == 0]
     assert len(hidden) >= 50 and sum(hidden) <= 3, sum(hidden)
+
+
+def test_the_elbows_left_in_view_are_not_the_hands_that_went_behind_the_back() -> None:
+    # Random-suite episode 63 (suite seed 0): leaning towards the camera, dark skin, a tan shirt with
+    # short sleeves, a second person behind, the skeleton lost from the start. Both hands go behind
+    # the back at frame 14 and come back at 78; the torso then covers where the followed hand is
+    # predicted. The elbow of the arm it went with, 25 cm away, a free end of skin, carried the track
+    # for 45 of the 58 frames with no hand in view (the other elbow, 40 cm off, still takes it for a
+    # few frames: 16 of 58).
+    from pipeline.sources.episodes import Episode
+    from tests.pipeline.scenes import run
+
+    ep = Episode(0, 63)
+    assert ep.skeleton_mode == "lost_start" and ep.conditions["motion"] == "behind_back"
+    frames = run(ep, 90)
+    hidden = [res.object_m is not None for _, truth, res in frames if truth.hand_px == 0]
+    assert len(hidden) >= 55 and sum(hidden) <= 20, sum(hidden)
