@@ -411,8 +411,8 @@ def test_the_elbows_left_in_view_are_not_the_hands_that_went_behind_the_back() -
     # short sleeves, a second person behind, the skeleton lost from the start. Both hands go behind
     # the back at frame 14 and come back at 78; the torso then covers where the followed hand is
     # predicted. The elbow of the arm it went with, 25 cm away, a free end of skin, carried the track
-    # for 45 of the 58 frames with no hand in view (the other elbow, 40 cm off, still takes it for a
-    # few frames: 16 of 58).
+    # for 45 of the 58 frames with no hand in view. With the hidden hand's place held (identity.Hidden)
+    # and what goes on behind the torso weaker evidence (hypotheses.goes_behind): 6.
     from pipeline.sources.episodes import Episode
     from tests.pipeline.scenes import run
 
@@ -420,4 +420,4 @@ def test_the_elbows_left_in_view_are_not_the_hands_that_went_behind_the_back() -
     assert ep.skeleton_mode == "lost_start" and ep.conditions["motion"] == "behind_back"
     frames = run(ep, 90)
     hidden = [res.object_m is not None for _, truth, res in frames if truth.hand_px == 0]
-    assert len(hidden) >= 55 and sum(hidden) <= 20, sum(hidden)
+    assert len(hidden) >= 55 and sum(hidden) <= 12, sum(hidden)
