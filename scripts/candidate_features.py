@@ -46,11 +46,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
-def occluded_share(cand: Any, skin: Any, idx: Any, stride: int, c: int = 2, margin_m: float = 0.05) -> float:
-    """The share of a candidate's outline (its points with a grid cell within ``c`` that holds none
-    of them) next to a depth-band pixel more than ``margin_m`` nearer than the point, its own points
-    left out but every other one counted (the same region's torso too)."""
+def occluded_share(cand: Any, skin: Any, idx: Any, stride: int) -> float:
+    """The share of a candidate's outline (its points with a grid cell within ``ATTACH_CELLS`` that
+    holds none of them) next to a depth-band pixel more than ``OCCLUDER_M`` nearer than the point,
+    its own points left out but every other one counted (the same region's torso too)."""
     from scipy.ndimage import binary_erosion, minimum_filter
+
+    from pipeline.skin.hypotheses import ATTACH_CELLS as c
+    from pipeline.skin.hypotheses import OCCLUDER_M as margin_m
 
     cu, cv, cz = cand
     su, sv, sz = skin

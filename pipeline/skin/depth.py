@@ -75,23 +75,31 @@ PALM_HALF_M = 0.04  # ``covered_at``: a palm's half width
 COVER_NEARER_M = 0.05  # ... a surface this much nearer than the point covers it
 
 
+def _window(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray, half_m: float) -> tuple[np.ndarray, int] | None:
+    """The depth window ``half_m`` either way (at the point's depth) round where ``p_m`` (in front of
+    the camera) projects, clipped to the image, and its half width in pixels; None: wholly outside."""
+    z = float(p_m[2])
+    h, w = depth_mm.shape
+    u = K[0, 0] * float(p_m[0]) / z + K[0, 2]
+    v = K[1, 1] * float(p_m[1]) / z + K[1, 2]
+    r = max(1, round(half_m * float(K[0, 0]) / z))
+    u0, u1 = max(0, int(np.floor(u)) - r), min(w, int(np.floor(u)) + r + 1)
+    v0, v1 = max(0, int(np.floor(v)) - r), min(h, int(np.floor(v)) + r + 1)
+    if u0 >= u1 or v0 >= v1:
+        return None
+    return depth_mm[v0:v1, u0:u1], r
+
+
 def covered_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> bool:
     """Does a nearer surface cover the palm-sized patch where ``p_m`` (a predicted palm centre,
     camera frame) projects: most of its pixels with depth (a quarter at least) more than
     ``COVER_NEARER_M`` in front of it? Unlike ``hidden_at`` (a skeleton joint, a hand's length of
     uncertainty round it), this asks where a tracked palm is predicted to the centimetre."""
     z = float(p_m[2])
-    if z <= 0.1:
+    got = _window(depth_mm, K, p_m, PALM_HALF_M) if z > 0.1 else None
+    if got is None:
         return False
-    h, w = depth_mm.shape
-    u = K[0, 0] * float(p_m[0]) / z + K[0, 2]
-    v = K[1, 1] * float(p_m[1]) / z + K[1, 2]
-    r = max(1, round(PALM_HALF_M * float(K[0, 0]) / z))
-    u0, u1 = max(0, int(np.floor(u)) - r), min(w, int(np.floor(u)) + r + 1)
-    v0, v1 = max(0, int(np.floor(v)) - r), min(h, int(np.floor(v)) + r + 1)
-    if u0 >= u1 or v0 >= v1:
-        return False
-    win = depth_mm[v0:v1, u0:u1]
+    win, r = got
     valid = win[win > 0]
     if valid.size < 0.25 * (2 * r + 1) ** 2:
         return False
@@ -106,17 +114,12 @@ def hidden_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> str | Non
     z = float(p_m[2])
     if z <= 0.1:
         return "behind the camera"
-    h, w = depth_mm.shape
-    u = K[0, 0] * float(p_m[0]) / z + K[0, 2]
-    v = K[1, 1] * float(p_m[1]) / z + K[1, 2]
     ppm = float(K[0, 0]) / z  # pixels per metre at the hand's depth
-    r = max(1, round(HIDDEN_HALF_M * ppm))
     # The window clipped to the image: a hand at the border, its centre just outside, may show there.
-    u0, u1 = max(0, int(np.floor(u)) - r), min(w, int(np.floor(u)) + r + 1)
-    v0, v1 = max(0, int(np.floor(v)) - r), min(h, int(np.floor(v)) + r + 1)
-    if u0 >= u1 or v0 >= v1:
+    got = _window(depth_mm, K, p_m, HIDDEN_HALF_M)
+    if got is None:
         return "outside the image"
-    win = depth_mm[v0:v1, u0:u1]
+    win = got[0]
     valid = win[win > 0]
     if valid.size < 0.25 * win.size:
         return None

@@ -83,3 +83,23 @@ def test_the_depth_noise_is_measured_on_the_image_itself() -> None:
     step[:, 160:] = 2500
     assert noise_scale(step) == 0.0
     assert noise_scale(np.zeros((240, 320), np.uint16)) is None  # nothing to measure on
+
+
+def test_a_predicted_palm_is_covered_only_by_a_surface_well_in_front_of_it() -> None:
+    from pipeline.skin.depth import covered_at
+
+    K = np.array([[525.0, 0, 320], [0, 525.0, 240], [0, 0, 1]])
+    d = np.full((480, 640), 2000, np.uint16)  # the torso at 2.0 m
+    assert covered_at(d, K, np.array([0.0, 0.0, 2.2]))  # the hand behind the back, 20 cm behind it
+    # The hand's own surface 2-3 cm in front of its palm centre, and a prediction a little off in
+    # depth, is no cover: nor is a surface behind it.
+    assert not covered_at(d, K, np.array([0.0, 0.0, 2.03]))
+    assert not covered_at(d, K, np.array([0.0, 0.0, 1.8]))
+    # Only most of the palm-sized patch counts: the torso's edge over a few of its columns is not.
+    edge = np.full((480, 640), 3500, np.uint16)
+    edge[:, :313] = 2000  # 3 of the 21 px columns round u = 320 at 2.2 m are torso
+    assert not covered_at(edge, K, np.array([0.0, 0.0, 2.2]))
+    # No depth there, outside the image, or behind the camera: no evidence.
+    assert not covered_at(np.zeros_like(d), K, np.array([0.0, 0.0, 2.2]))
+    assert not covered_at(d, K, np.array([3.0, 0.0, 1.0]))
+    assert not covered_at(d, K, np.array([0.0, 0.0, -1.0]))
