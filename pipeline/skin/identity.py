@@ -265,13 +265,18 @@ class HandIdentity:
     def _beside_hidden(self, t: float, valid: Sequence[Hypothesis], prediction: tuple[np.ndarray, np.ndarray] | None,
                        skeleton_hands: Sequence[np.ndarray], cfg: HandConfig) -> set[int]:
         """The ``id`` of every valid candidate beside where the followed hand went out of sight
-        (``Hidden``), not at its prediction and no healthy skeleton hand agreeing with it."""
+        (``Hidden``), not at its prediction and no healthy skeleton hand agreeing with it; each
+        gets ``HIDDEN_DETAIL`` unless it has a detail already."""
         self.hidden = [z for z in self.hidden if t - z.t <= DENIAL_KEEP_S]
         if not self.hidden:
             return set()
-        return {id(h) for h in valid
-                if any(z.beside(h.position, cfg.gate_m) for z in self.hidden) and not _agrees(h, skeleton_hands)
-                and not (prediction is not None and dist(h.position, prediction[0]) <= cfg.gate_m)}
+        out = {id(h) for h in valid
+               if any(z.beside(h.position, cfg.gate_m) for z in self.hidden) and not _agrees(h, skeleton_hands)
+               and not (prediction is not None and dist(h.position, prediction[0]) <= cfg.gate_m)}
+        for h in valid:
+            if id(h) in out:
+                h.detail = h.detail or HIDDEN_DETAIL
+        return out
 
     @staticmethod
     def _deny(h: Hypothesis, out: set[int]) -> None:
@@ -301,9 +306,6 @@ class HandIdentity:
         beside = self._beside_hidden(t, valid, prediction, skeleton_hands, cfg)
         cont_denied = cont_denied | beside
         denied = denied | beside
-        for h in valid:
-            if id(h) in beside:
-                h.detail = h.detail or HIDDEN_DETAIL
         hid: bool | None = None
 
         def hidden_now() -> bool:  # is the prediction hidden? (asked at most once a frame)

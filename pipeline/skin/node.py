@@ -567,14 +567,22 @@ class SkinNode:
         # Where a region goes on beyond what was seen: a non-skin surface at the same depth (sleeve,
         # hair), a nearer one hiding it, or the border of the image or of the search region.
         grid: list[BandGrid] = []  # built on the first question, once per search
+        # Answers by the points asked about (the array itself: a whole region is asked by the
+        # hypotheses, its embedded test and the behind-a-nearer-surface test with the same one).
+        asked: dict[int, tuple[np.ndarray, GoesOn]] = {}
 
         def continues(idx: np.ndarray) -> GoesOn:
+            known = asked.get(id(idx))
+            if known is not None and known[0] is idx:
+                return known[1]
             pu, pv = su[idx], sv[idx]
             edge = (pu < u0 + 2 * stride) | (pu >= u1 - 2 * stride) | (pv < v0 + 2 * stride) | (pv >= v1 - 2 * stride)
             if not grid:
                 grid.append(BandGrid.of(u, v, z, is_skin, frame.shape, stride, roi))
             same, hidden, off, outline = attached_points(pu, pv, sz[idx], grid[0])
-            return GoesOn(edge | hidden, same, off, outline, hidden)
+            g = GoesOn(edge | hidden, same, off, outline, hidden)
+            asked[id(idx)] = (idx, g)
+            return g
 
         def coverage(idx: np.ndarray) -> float:
             return skin_cover(su[idx], sv[idx], sz[idx], u, v, z, is_skin)

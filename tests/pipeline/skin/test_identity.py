@@ -392,17 +392,22 @@ def test_a_piece_of_a_limb_seen_whole_is_no_hand_until_it_moves_out() -> None:
     assert out[-1] is not None
 
 
+def _published_behind_the_back(seed: int, index: int) -> list[bool]:
+    """Random-suite episode ``index`` of ``seed`` (hands behind the back, no skeleton from the start),
+    run whole: for each frame with no hand in view, whether a position was published."""
+    from pipeline.sources.episodes import Episode
+    from tests.pipeline.scenes import run
+
+    ep = Episode(seed, index)
+    assert ep.skeleton_mode == "lost_start" and ep.conditions["motion"] == "behind_back"
+    return [res.object_m is not None for _, truth, res in run(ep, 90) if truth.hand_px == 0]
+
+
 def test_the_arm_left_in_view_is_not_the_hand_that_went_behind_the_back() -> None:
     # Random-suite episode 168 (suite seed 0): crouching, 2.4 m away, short sleeves, the skeleton lost
     # from the start; the followed hand goes behind the back at frame 28 and comes back at 86. The
     # bare upper arm left in view below the sleeve used to carry the track on for all 58 frames.
-    from pipeline.sources.episodes import Episode
-    from tests.pipeline.scenes import run
-
-    ep = Episode(0, 168)
-    assert ep.skeleton_mode == "lost_start" and ep.conditions["motion"] == "behind_back"
-    frames = run(ep, 90)
-    hidden = [res.object_m is not None for _, truth, res in frames if truth.hand_px == 0]
+    hidden = _published_behind_the_back(0, 168)
     assert len(hidden) >= 50 and sum(hidden) <= 3, sum(hidden)
 
 
@@ -413,11 +418,5 @@ def test_the_elbows_left_in_view_are_not_the_hands_that_went_behind_the_back() -
     # predicted. The elbow of the arm it went with, 25 cm away, a free end of skin, carried the track
     # for 45 of the 58 frames with no hand in view. With the hidden hand's place held (identity.Hidden)
     # and what goes on behind the torso weaker evidence (hypotheses.goes_behind): 6.
-    from pipeline.sources.episodes import Episode
-    from tests.pipeline.scenes import run
-
-    ep = Episode(0, 63)
-    assert ep.skeleton_mode == "lost_start" and ep.conditions["motion"] == "behind_back"
-    frames = run(ep, 90)
-    hidden = [res.object_m is not None for _, truth, res in frames if truth.hand_px == 0]
+    hidden = _published_behind_the_back(0, 63)
     assert len(hidden) >= 55 and sum(hidden) <= 12, sum(hidden)
