@@ -21,6 +21,9 @@ the labelled surface nearest it, as the suite scores a wrong position):
 - ``occluded``: the share of its outline next to a depth-band pixel more than 5 cm nearer, its own
   points left out and every other one counted (``occluded_share``; the node's own test is
   ``hypotheses.goes_behind``, ``OCCLUDED_MAX``), and whether it is an ``extremity``;
+- ``thickness_m``: the spread across its thinnest axis with the sensor's depth noise taken off, and
+  its point count; with its size, the face-sized rule (``hypotheses.FACE_SIZED_DETAIL``: as wide
+  as ``face.head.min_width_m`` and not flat);
 - whether it was followed, whether a healthy skeleton was there, its size.
 
 ``--sensor clean`` renders the episodes without sensor noise (``sensors.NOISE_SCALE``).
@@ -147,7 +150,8 @@ def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
                          "rg": None if h.rg_fn is None else [float(x) for x in h.rg_fn()],
                          "locus_d": None if h.rg_fn is None else off_locus(h.rg_fn()),
                          "occluded": occ, "extremity": bool(h.extremity),
-                         "size_m": [float(x) for x in h.size], "width_true_m": true_width(p3, self._noise)})
+                         "size_m": [float(x) for x in h.size], "width_true_m": true_width(p3, self._noise),
+                         "thickness_m": float(h.thickness_m), "points": int(h.idx.size)})
         return out
 
     # Put back after the episode: a worker runs many, and a spy wrapping the last one's spy would

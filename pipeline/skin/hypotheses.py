@@ -112,6 +112,15 @@ UNLIKE_DETAIL = ("unlike the hand followed until now (another colour: clothing?)
 OCCLUDED_MAX = 0.2
 OCCLUDED_DETAIL = ("goes on behind a nearer surface (a limb whose hand is hidden?): only a healthy skeleton hand "
                    "can vouch for it")
+# A head is a round solid as wide as a face; a hand is narrower (a fist 8-10 cm, an open palm 8-10 cm
+# and flat). A face the head finder misses (seen from the side, its shoulders no wider than the
+# head: a crouching or turning person) is otherwise a hand-sized candidate. Measured before the rule
+# (suite seeds 1 and 2, 60 episodes each, every valid candidate): as wide as the narrowest face
+# (``face.head.min_width_m``) and not flat, 0.5 % of the hand candidates, every one with a healthy
+# skeleton there, and 23 of the 52 face candidates, none with one. Such a candidate is weaker evidence,
+# as an embedded one is (``Hypothesis.face_sized``, set by the skin node).
+FACE_SIZED_DETAIL = ("as wide as a face and not flat (a face seen from the side?): only a healthy skeleton "
+                     "hand can vouch for it")
 PIECE_DETAIL = "it goes on at both ends (no free end): only a healthy skeleton hand can vouch for it"
 # Skin's chromaticity lies in a narrow band, the skin locus, for every tone and under every common
 # light from horizon sunlight to daylight: melanin and blood and the light's colour temperature all
@@ -190,6 +199,7 @@ class Hypothesis:
     unlike_fn: Callable[[], bool] | None = None
     # Does it go on behind a nearer surface (``OCCLUDED_MAX``)? None: not judged.
     behind_fn: Callable[[], bool] | None = None
+    face_sized: bool = False  # as wide as a face and not flat (``FACE_SIZED_DETAIL``)
     # An extremity's two palm estimates, kept so that the followed hand's open-or-fist weight can be
     # taken over its last frames (``OpenOrFist``), not this one alone: the open hand's palm
     # (``open_palm_surface``), the median of what is seen (a fist's), and the variance that weighs them.
@@ -212,7 +222,8 @@ class Hypothesis:
     def embedded(self) -> bool:
         """Weaker evidence than a hand in the air: patchy, or its outline a surface at its depth."""
         if self._embedded is None:
-            why = (PATCHY_DETAIL if self.patchy else LOCUS_DETAIL if self.locus_fn is not None and self.locus_fn()
+            why = (FACE_SIZED_DETAIL if self.face_sized else PATCHY_DETAIL if self.patchy
+                   else LOCUS_DETAIL if self.locus_fn is not None and self.locus_fn()
                    else UNLIKE_DETAIL if self.unlike_fn is not None and self.unlike_fn()
                    else OCCLUDED_DETAIL if self.behind_fn is not None and self.behind_fn()
                    else self.embedded_fn() if self.embedded_fn is not None else None)

@@ -25,6 +25,7 @@ from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, chroma, head_shape
 from pipeline.skin.hypotheses import (
     CUT_LONG,
+    OPEN_FLAT_M,
     UNLIKE_RG,
     BandGrid,
     GoesOn,
@@ -612,6 +613,7 @@ class SkinNode:
                 hy.unlike_fn = partial(_unlike, hy.rg_fn, known)
             # Its own points only, so that its own region's nearer parts (a torso) count as occluders.
             hy.behind_fn = partial(_goes_behind, continues, hy.idx)
+            hy.face_sized = bool(hy.size[1] >= cfg.face.head.min_width_m and hy.thickness_m >= OPEN_FLAT_M)
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
         leads_into(hyps, pts, su, sv, cl, stride, None if arms is None else partial(_vouches, arms, hyps))
 

@@ -717,3 +717,14 @@ def test_a_skeleton_hand_vouches_only_for_the_candidate_nearest_it() -> None:
     # beyond it, 24 cm from the joint, does not take the tip's place).
     tips, _ = _arm_and_split_fist(0.08, vouch=lambda hyps: partial(_vouches, arms, hyps))
     assert tips and tips[0].reason is None
+
+
+def test_a_candidate_as_wide_as_a_face_and_not_flat_is_weaker_evidence() -> None:
+    from pipeline.skin.hypotheses import FACE_SIZED_DETAIL
+
+    h = Hypothesis(np.arange(10), np.array([0.0, 0.0, 1.5]), 1.5, np.array([0.16, 0.12, 0.06]), 0.017, 0.03,
+                   (0, 0, 10, 10), False, False, 0, face_sized=True)
+    assert h.embedded and h.detail == FACE_SIZED_DETAIL
+    fist = Hypothesis(np.arange(10), np.array([0.0, 0.0, 1.5]), 1.5, np.array([0.1, 0.08, 0.05]), 0.012, 0.02,
+                      (0, 0, 10, 10), False, False, 0)
+    assert not fist.embedded and fist.detail is None

@@ -328,3 +328,20 @@ def test_a_face_off_the_skin_locus_switches_the_locus_off() -> None:
     assert _locus_judges([])
     assert _locus_judges([np.array([0.42, 0.32])])  # a face of medium tone under a neutral light
     assert not _locus_judges([np.array([0.42, 0.32]), np.array([0.30, 0.40])])  # one under a green cast
+
+
+def test_a_face_seen_from_the_side_with_no_skeleton_is_never_the_hand() -> None:
+    # Random-suite episode 111 (suite seed 0): a crouching person turning to walk out of view, the
+    # skeleton lost from the start. Seen from the side, the head is as wide as the shoulders below it
+    # are 1.5 times (the head finder asks for 1.6: no head is found), and the face is a 16 x 12 cm
+    # blob of skin, a candidate like a hand. Once the track rule let the first strong candidate be
+    # taken up, it was the face for 5 frames; as wide as a face and not flat, it is weaker evidence.
+    from pipeline.sources.episodes import FACE, Episode
+    from pipeline.suite import landed_on
+    from tests.pipeline.scenes import run
+
+    ep = Episode(0, 111)
+    assert ep.skeleton_mode == "lost_start" and ep.conditions["pose"] == "crouching"
+    on_face = [landed_on(np.array(res.object_m), t.points, t.classes, True) == FACE
+               for _, t, res in run(ep, 90) if res.object_m is not None]
+    assert not any(on_face)
