@@ -351,9 +351,11 @@ class HandConfig(_Model):
                               "than this from the end of both arms (the hand joint; within a forearm of the elbow "
                               "when the tracker put the hand there) is not a hand")
     acquire_frames: int = Field(2, ge=1, le=100, description="with no followed hand, a candidate is followed "
-                                "after this many frames in a row (at once when a healthy skeleton hand agrees)")
+                                "after this many frames in a row as strong evidence (none of them weaker: patchy, "
+                                "embedded, face-sized...; at once when a healthy skeleton hand agrees)")
     confirm_frames: int = Field(3, ge=1, le=100, description="a candidate away from the followed hand must be "
-                                "seen in this many searches before it can take over")
+                                "seen in this many searches, in a row as strong evidence (none weaker: patchy, "
+                                "embedded, face-sized...), before it can take over")
     gate_m: float = Field(0.10, gt=0.0, le=2.0, description="a candidate within this (plus 3 predicted "
                           "standard deviations) of the followed hand's prediction is that hand")
     switch_margin_m: float = Field(0.03, ge=0.0, le=2.0, description="a confirmed candidate nearer the robot by "

@@ -22,10 +22,11 @@ image box overlaps the one it was last seen with by half, at that depth: ``Denia
 faster, is still the same thing: seen in every search since,
 never farther than a tentative track's gate from where it was (another person's hand the skeleton
 said is not on the followed person's arms stays another person's hand). It neither continues,
-starts nor takes over a track; a candidate
-embedded in a surface at its depth or a nearer one (``Hypothesis.embedded``) can go on being the
-followed hand (within the bare gate) but never start or take over without a healthy skeleton hand
-agreeing, and a followed hand that stays patchy (``Hypothesis.patchy``: skin in parts only) for
+starts nor takes over a track; a candidate embedded in a surface at its depth or a nearer one
+(``Hypothesis.embedded``) can go on being the followed hand (within the bare gate) but never start
+or take over without a healthy skeleton hand agreeing, nor earn the hand by persistence (with no
+followed hand, a candidate is taken up after ``hand.acquire_frames`` frames in a row as strong
+evidence), and a followed hand that stays patchy (``Hypothesis.patchy``: skin in parts only) for
 ``hand.confirm_frames`` searches with no skeleton hand on it is let go. A followed hand that goes
 out of sight behind a nearer surface is hidden there, not gone: what is left in view beside it (its
 own elbow) is not taken for it or for a new hand for a while (``Hidden``). The original's "nearest
@@ -177,6 +178,7 @@ class Tentative:
     seen_now: bool = True
     denied: bool = False  # last seen as what a healthy skeleton said is no hand (``Denial``)
     whole: int = 0  # frames it was seen whole (not cut by the image border or the depth band)
+    strong: int = 0  # frames in a row it was seen as strong evidence (not ``Hypothesis.embedded``)
 
     def update(self, position_m: np.ndarray, t: float) -> None:
         self.position_m, self.last_t, self.hits = position_m.copy(), t, self.hits + 1
@@ -373,13 +375,16 @@ class HandIdentity:
                 best.update(h.position, t)
             best.seen_now = True
             best.whole += 0 if h.cut else 1
+            best.strong = 0 if h.embedded else best.strong + 1
             best.denied = id(h) in denied
             h.track = best.id
             agree = _agrees(h, skeleton_hands)
             # Embedded in a same-depth surface (a shirt's shade fold, a palm flat on the chest), only
-            # a healthy skeleton hand can vouch for it: it never earns the hand by persistence.
-            # Nor does one a healthy skeleton said is no hand, not moved since (the skeleton now lost).
-            h.confirmed = ((best.hits >= cfg.confirm_frames and not h.embedded and id(h) not in denied)
+            # a healthy skeleton hand can vouch for it: it never earns the hand by persistence, nor
+            # does one that is weak in every other frame (only frames in a row as strong evidence
+            # count). Nor does one a healthy skeleton said is no hand, not moved since (the skeleton
+            # now lost).
+            h.confirmed = ((min(best.hits, best.strong) >= cfg.confirm_frames and id(h) not in denied)
                            or (agree and best.hits >= cfg.acquire_frames))
         for tid, tr in list(self.tentative.items()):
             if not tr.seen_now and covered(tr.position_m):  # type: ignore[operator]
@@ -429,9 +434,12 @@ class HandIdentity:
                 agree = _agrees(h, skeleton_hands)
                 # Cut by the image border, its size is unknown: it needs the skeleton or full
                 # confirmation. Coming out from behind the border, it is acquired once seen whole
-                # for as many frames as a new hand needs (its size is known only since then).
+                # for as many frames as a new hand needs (its size is known only since then). Either
+                # way only frames in a row as strong evidence count (``Tentative.strong``): a shirt's
+                # fold flickering between a patch and a stub is strong in odd frames only.
                 need = cfg.confirm_frames if h.cut else cfg.acquire_frames
-                seen = 0 if tr_h is None else tr_h.hits if h.cut else min(tr_h.hits, tr_h.whole)
+                seen = (0 if tr_h is None else min(tr_h.hits, tr_h.strong) if h.cut
+                        else min(tr_h.hits, tr_h.whole, tr_h.strong))
                 if agree or (tr_h is not None and seen >= need and not h.embedded
                                            and id(h) not in denied):
                     ready.append(h)

@@ -420,3 +420,52 @@ def test_the_elbows_left_in_view_are_not_the_hands_that_went_behind_the_back() -
     # and what goes on behind the torso weaker evidence (hypotheses.goes_behind): 6.
     hidden = _published_behind_the_back(0, 63)
     assert len(hidden) >= 55 and sum(hidden) <= 12, sum(hidden)
+
+
+def test_a_candidate_earns_the_hand_only_by_frames_in_a_row_as_strong_evidence() -> None:
+    # A shade fold of a skin-coloured shirt whose outline flickers between a patch on the torso
+    # (embedded) and a free-looking stub: seen in every frame but strong evidence in every other one
+    # only, it never earns the hand by persistence; seen strong twice in a row, it does.
+    def seen(k: int, weak: bool) -> Hypothesis:
+        h = hyp((0.0, 0.0, 1.5), region=1)
+        h.embedded = weak
+        return h
+
+    ident = HandIdentity()
+    for k in range(10):
+        assert ident.choose(0.033 * k, [seen(k, k % 2 == 1)], None, ROBOT, [], everywhere, CFG, 0.5) is None
+    assert ident.choose(0.33, [seen(10, False)], None, ROBOT, [], everywhere, CFG, 0.5) is None
+    got = ident.choose(0.363, [seen(11, False)], None, ROBOT, [], everywhere, CFG, 0.5)
+    assert got is not None and got.confirmed
+
+
+def test_a_newcomer_weak_in_every_other_frame_never_takes_over() -> None:
+    ident = HandIdentity()
+    hand = np.array([0.0, 0.0, 1.5])
+    for k in range(3):
+        ident.choose(k * 0.033, [hyp(tuple(hand))], None if k == 0 else (hand, COV), ROBOT, [], everywhere, CFG, 0.5)
+    other = (0.45, 0.35, 0.8)  # nearer the robot, but weak evidence in every other frame
+
+    def newcomer(weak: bool) -> Hypothesis:
+        h = hyp(other)
+        h.embedded = weak
+        return h
+
+    for k in range(3, 15):
+        got = ident.choose(k * 0.033, [hyp(tuple(hand)), newcomer(k % 2 == 0)], (hand, COV), ROBOT, [], everywhere,
+                           CFG, 0.5)
+        assert got is not None and got.position[2] == 1.5
+    picks = [ident.choose(k * 0.033, [hyp(tuple(hand)), newcomer(False)], (hand, COV), ROBOT, [], everywhere, CFG,
+                          0.5) for k in range(15, 15 + CFG.confirm_frames)]
+    assert all(p is not None for p in picks)
+    assert [p.position[2] for p in picks if p is not None] == [1.5] * (CFG.confirm_frames - 1) + [0.8]
+
+
+def test_a_shirts_fold_is_not_the_hands_that_are_behind_the_back_from_the_first_frame() -> None:
+    # Random-suite episode 50 (suite seed 1): a khaki shirt with short sleeves, both hands behind the
+    # back from the first frame to frame 41 and again from frame 70, no skeleton ever. A shade fold of
+    # the shirt on the chest, flickering between a patch and a stub that goes on behind the arm, was
+    # taken up in frame 9 (seen for two frames, the second strong) and published in 23 of the 61
+    # frames with no hand in view. Taken up only after two strong frames in a row: 1.
+    hidden = _published_behind_the_back(1, 50)
+    assert len(hidden) >= 35 and sum(hidden) <= 3, sum(hidden)
