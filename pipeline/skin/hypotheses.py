@@ -31,6 +31,8 @@ A skin region (a Euclidean cluster of skin points) is not yet a hand:
   region's nearer parts counted: the torso of a person in a skin-coloured shirt) goes on behind it:
   a limb whose hand is hidden (an elbow, the forearm bent behind the back), weaker evidence as an
   embedded one is (``goes_behind``);
+- a candidate as wide as a face (``face.head.min_width_m``) and not flat is a face the head finder
+  missed more often than a hand: weaker evidence too (``FACE_SIZED_DETAIL``);
 - a flat candidate less than ``SLIVER_M`` across on the image is a sliver of a surface seen at a
   grazing angle (a box's top), too small for a hand however long it is in depth;
 - where a healthy skeleton puts a hand that no candidate stands for, the region reaching it is split
@@ -116,7 +118,7 @@ OCCLUDED_DETAIL = ("goes on behind a nearer surface (a limb whose hand is hidden
 # and flat). A face the head finder misses (seen from the side, its shoulders no wider than the
 # head: a crouching or turning person) is otherwise a hand-sized candidate. Measured before the rule
 # (suite seeds 1 and 2, 60 episodes each, every valid candidate): as wide as the narrowest face
-# (``face.head.min_width_m``) and not flat, 0.5 % of the hand candidates, every one with a healthy
+# (``face.head.min_width_m``) and not flat, 0.6 % of the hand candidates, every one with a healthy
 # skeleton there, and 23 of the 52 face candidates, none with one. Such a candidate is weaker evidence,
 # as an embedded one is (``Hypothesis.face_sized``, set by the skin node).
 FACE_SIZED_DETAIL = ("as wide as a face and not flat (a face seen from the side?): only a healthy skeleton "
@@ -220,7 +222,8 @@ class Hypothesis:
 
     @property
     def embedded(self) -> bool:
-        """Weaker evidence than a hand in the air: patchy, or its outline a surface at its depth."""
+        """Weaker evidence than a hand in the air: as wide as a face, patchy, off the skin locus, unlike
+        the followed hand, going on behind a nearer surface, or its outline a surface at its depth."""
         if self._embedded is None:
             why = (FACE_SIZED_DETAIL if self.face_sized else PATCHY_DETAIL if self.patchy
                    else LOCUS_DETAIL if self.locus_fn is not None and self.locus_fn()
