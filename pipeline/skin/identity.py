@@ -436,12 +436,12 @@ class HandIdentity:
                 # confirmation. Coming out from behind the border, it is acquired once seen whole
                 # for as many frames as a new hand needs (its size is known only since then). Either
                 # way only frames in a row as strong evidence count (``Tentative.strong``): a shirt's
-                # fold flickering between a patch and a stub is strong in odd frames only.
+                # fold flickering between a patch and a stub is strong in odd frames only. (A count
+                # of one or more says this frame was strong too.)
                 need = cfg.confirm_frames if h.cut else cfg.acquire_frames
                 seen = (0 if tr_h is None else min(tr_h.hits, tr_h.strong) if h.cut
                         else min(tr_h.hits, tr_h.whole, tr_h.strong))
-                if agree or (tr_h is not None and seen >= need and not h.embedded
-                                           and id(h) not in denied):
+                if agree or (seen >= need and id(h) not in denied):
                     ready.append(h)
             if ready:
                 return self._take(t, min(ready, key=to_robot), None, cfg)

@@ -24,6 +24,21 @@ def everywhere(_: np.ndarray) -> bool:
     return True
 
 
+def weak_or_not(p: tuple[float, float, float], weak: bool, region: int | None = None) -> Hypothesis:
+    """A candidate at ``p`` that is weaker evidence (``Hypothesis.embedded``) or not."""
+    h = hyp(p, region)
+    h.embedded = weak
+    return h
+
+
+def following(hand: np.ndarray) -> HandIdentity:
+    """An identity step that has followed a candidate at ``hand`` for three frames."""
+    ident = HandIdentity()
+    for k in range(3):
+        ident.choose(k * 0.033, [hyp(tuple(hand))], None if k == 0 else (hand, COV), ROBOT, [], everywhere, CFG, 0.5)
+    return ident
+
+
 def test_no_followed_hand_needs_two_frames_or_the_skeleton() -> None:
     ident = HandIdentity()
     assert ident.choose(0.0, [hyp((0.0, 0.0, 1.5))], None, ROBOT, [], everywhere, CFG, 0.5) is None
@@ -48,10 +63,8 @@ def test_a_thing_coming_out_from_behind_the_border_is_acquired_once_seen_whole_l
 
 
 def test_a_newcomer_nearer_the_robot_never_takes_over_in_one_frame() -> None:
-    ident = HandIdentity()
     hand = np.array([0.0, 0.0, 1.5])
-    for k in range(3):
-        ident.choose(k * 0.033, [hyp(tuple(hand))], None if k == 0 else (hand, COV), ROBOT, [], everywhere, CFG, 0.5)
+    ident = following(hand)
     other = (0.45, 0.35, 0.8)  # another person's hand, much nearer the robot
     picks, pred = [], hand
     for k in range(3, 3 + CFG.confirm_frames + 1):
@@ -131,9 +144,7 @@ def test_a_hidden_hand_gives_way_to_a_hand_nearer_the_robot() -> None:
 
 def test_an_embedded_candidate_never_starts_a_track_on_its_own_but_keeps_one() -> None:
     def patch(p: tuple[float, float, float]) -> Hypothesis:
-        h = hyp(p)
-        h.embedded = True  # its outline is a surface at its depth: a shirt's shade fold
-        return h
+        return weak_or_not(p, True)  # its outline is a surface at its depth: a shirt's shade fold
 
     ident = HandIdentity()
     for k in range(10):  # however long it stays, persistence does not make it a hand
@@ -426,37 +437,27 @@ def test_a_candidate_earns_the_hand_only_by_frames_in_a_row_as_strong_evidence()
     # A shade fold of a skin-coloured shirt whose outline flickers between a patch on the torso
     # (embedded) and a free-looking stub: seen in every frame but strong evidence in every other one
     # only, it never earns the hand by persistence; seen strong twice in a row, it does.
-    def seen(k: int, weak: bool) -> Hypothesis:
-        h = hyp((0.0, 0.0, 1.5), region=1)
-        h.embedded = weak
-        return h
+    def seen(weak: bool) -> Hypothesis:
+        return weak_or_not((0.0, 0.0, 1.5), weak, region=1)
 
     ident = HandIdentity()
     for k in range(10):
-        assert ident.choose(0.033 * k, [seen(k, k % 2 == 1)], None, ROBOT, [], everywhere, CFG, 0.5) is None
-    assert ident.choose(0.33, [seen(10, False)], None, ROBOT, [], everywhere, CFG, 0.5) is None
-    got = ident.choose(0.363, [seen(11, False)], None, ROBOT, [], everywhere, CFG, 0.5)
+        assert ident.choose(0.033 * k, [seen(k % 2 == 1)], None, ROBOT, [], everywhere, CFG, 0.5) is None
+    assert ident.choose(0.33, [seen(False)], None, ROBOT, [], everywhere, CFG, 0.5) is None
+    got = ident.choose(0.363, [seen(False)], None, ROBOT, [], everywhere, CFG, 0.5)
     assert got is not None and got.confirmed
 
 
 def test_a_newcomer_weak_in_every_other_frame_never_takes_over() -> None:
-    ident = HandIdentity()
     hand = np.array([0.0, 0.0, 1.5])
-    for k in range(3):
-        ident.choose(k * 0.033, [hyp(tuple(hand))], None if k == 0 else (hand, COV), ROBOT, [], everywhere, CFG, 0.5)
+    ident = following(hand)
     other = (0.45, 0.35, 0.8)  # nearer the robot, but weak evidence in every other frame
-
-    def newcomer(weak: bool) -> Hypothesis:
-        h = hyp(other)
-        h.embedded = weak
-        return h
-
     for k in range(3, 15):
-        got = ident.choose(k * 0.033, [hyp(tuple(hand)), newcomer(k % 2 == 0)], (hand, COV), ROBOT, [], everywhere,
-                           CFG, 0.5)
+        got = ident.choose(k * 0.033, [hyp(tuple(hand)), weak_or_not(other, k % 2 == 0)], (hand, COV), ROBOT, [],
+                           everywhere, CFG, 0.5)
         assert got is not None and got.position[2] == 1.5
-    picks = [ident.choose(k * 0.033, [hyp(tuple(hand)), newcomer(False)], (hand, COV), ROBOT, [], everywhere, CFG,
-                          0.5) for k in range(15, 15 + CFG.confirm_frames)]
+    picks = [ident.choose(k * 0.033, [hyp(tuple(hand)), weak_or_not(other, False)], (hand, COV), ROBOT, [],
+                          everywhere, CFG, 0.5) for k in range(15, 15 + CFG.confirm_frames)]
     assert all(p is not None for p in picks)
     assert [p.position[2] for p in picks if p is not None] == [1.5] * (CFG.confirm_frames - 1) + [0.8]
 
