@@ -62,6 +62,13 @@ def random_block(report_json: Path) -> str:
     for _, key, v, fig in worst[:10]:
         lines.append(f"| {key} | {v} | {fig['episodes']} | {f(fig['availability'])} | {f(fig['median_cm'])} | "
                      f"{f(fig['p95_cm'])} | {fig['object_frames']} | {fig['body_frames']} |")
+    seen = r.get("by_visible_px") or {}
+    if seen:
+        lines += ["", "Where the misses lie, by how much of the person's hands shows (pixels at VGA; below 120 px a "
+                  "hand is smaller than the smallest skin cluster kept):", "",
+                  "| hand pixels | frames | missed | availability | median_cm | p95_cm |", "|---|---|---|---|---|---|"]
+        lines += [f"| {k} | {v['frames']} | {v['missed']} | {f(v['availability'])} | {f(v['median_cm'])} | "
+                  f"{f(v['p95_cm'])} |" for k, v in seen.items()]
     why = r.get("unavailable_because", {})
     if why:
         lines += ["", "Why no position was published while a hand was visible (frames): " +

@@ -12,7 +12,8 @@ with the episode's robot position, and every frame is scored against the render'
 - ``false_rate``: % of frames without a visible hand that have an estimate.
 
 The same figures are given per drawn condition (``by_condition``), so a failure shows its cause,
-and per episode (the worst ones are listed in the report). Episodes run in parallel processes.
+and per episode (the worst ones are listed in the report); availability and error also by how much
+of the hands shows (``by_visible_px``). Episodes run in parallel processes.
 
 ``sensor`` degrades every rendered frame before tracking (``SENSORS``), or renders it through another
 lens (``FOCAL_SCALE``) or without the sensor's noise (``NOISE_SCALE``): a check of how the rules'
@@ -23,6 +24,7 @@ constants, set for a Kinect-class sensor, hold on a worse or different one; the 
 from __future__ import annotations
 
 import asyncio
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -61,6 +63,7 @@ class EpisodeScore:
     skin_err_cm: np.ndarray
     frame_ms: list[float]
     miss_reasons: dict[str, int]  # why no position was published while a hand was visible
+    hand_px: np.ndarray | None = None  # int: pixels of the followed person's hands in view, at VGA
 
 
 def truth_error_m(est: np.ndarray, hands: np.ndarray, robot: np.ndarray) -> float:
@@ -135,8 +138,9 @@ def run_episode(seed: int, index: int, frames: int, config_json: dict[str, Any],
         m = run.messages["/hand_followed"][int(j)]
         why = str((m or {}).get("reason") or "no message")
         misses[why] = misses.get(why, 0) + 1
+    px = np.array([t.hand_px for _, t in rendered], dtype=np.float64) * (640 / rendered[0][0].shape[1]) ** 2
     return EpisodeScore(index, dict(ep.conditions), visible, hidden, have, err, landed, skin_have, skin_err,
-                        list(run.frame_times_s), misses)
+                        list(run.frame_times_s), misses, np.rint(px).astype(np.int32))
 
 
 def figures(scores: Sequence[EpisodeScore]) -> dict[str, Any]:
@@ -195,6 +199,38 @@ def by_condition(scores: Sequence[EpisodeScore]) -> dict[str, dict[str, dict[str
     return {k: {v: figures(g) for v, g in sorted(vals.items())} for k, vals in sorted(groups.items())}
 
 
+# How much of the followed person's hands shows (pixels of both, at VGA), for ``by_visible``. Below
+# the first edge a hand is smaller on the image than the smallest skin cluster the default
+# configuration keeps (``cluster.min_points`` 30 points sampled every ``depth.stride`` 2 px: 120 px):
+# fingers round the back, a hand behind an object but for its rim. The scorer counts a hand visible
+# from ``scenes.MIN_VISIBLE_PX_VGA`` (40 px).
+VISIBLE_PX_EDGES = (120, 500, 2000)
+
+
+def by_visible(scores: Sequence[EpisodeScore]) -> dict[str, dict[str, Any]]:
+    """Over the frames with a visible hand, by how much of the hands shows (``VISIBLE_PX_EDGES``):
+    frames, missed frames (no position), availability, median and p95 error. The targets are over all
+    visible frames; this says where the misses lie."""
+    if not scores or any(s.hand_px is None for s in scores):
+        return {}
+    vis = np.concatenate([s.visible for s in scores])
+    px = np.concatenate([np.asarray(s.hand_px) for s in scores])
+    have = np.concatenate([s.have for s in scores])
+    err = np.concatenate([s.err_cm for s in scores])
+    edges = (0, *VISIBLE_PX_EDGES, None)
+    out: dict[str, dict[str, Any]] = {}
+    for lo, hi in itertools.pairwise(edges):
+        sel = vis & (px >= lo) & (px < (hi if hi is not None else np.inf))
+        e = err[sel & np.isfinite(err)]
+        n = int(sel.sum())
+        out[f"{lo}-{hi}" if hi is not None else f">={lo}"] = {
+            "frames": n, "missed": int((sel & ~have).sum()),
+            "availability": round(100.0 * int((sel & have).sum()) / n, 2) if n else math.nan,
+            "median_cm": round(float(np.median(e)), 2) if e.size else math.nan,
+            "p95_cm": round(float(np.percentile(e, 95)), 2) if e.size else math.nan}
+    return out
+
+
 def check(fig: dict[str, Any]) -> list[dict[str, Any]]:
     """Each target with its value; ``met`` is None when there was nothing to measure it on."""
     out = []
@@ -238,6 +274,7 @@ def run_suite(episodes: int, seed: int, frames: int, config: Config, jobs: int |
         "frame_ms_p50": round(float(np.percentile(times, 50)), 2) if times.size else math.nan,
         "targets": check(overall),
         "by_condition": by_condition(scores),
+        "by_visible_px": by_visible(scores),
         "episodes_detail": per_episode,
         "worst": [e["index"] for e in worst[:10]],
     }
@@ -261,6 +298,14 @@ def markdown(result: dict[str, Any]) -> str:
     missed = [t for t in result["targets"] if t["met"] is False]
     lines.append("Every target met." if not missed else "Targets missed: " + "; ".join(
         f"{t['metric']} {f(t['value'])} (target {t['op']} {t['target']:g})" for t in missed))
+    seen = result.get("by_visible_px") or {}
+    if seen:
+        lines += ["", "### By how much of the hands shows", "",
+                  "Frames with a visible hand, by the pixels of the person's hands in view (VGA; below 120 px "
+                  "a hand is smaller than the smallest skin cluster kept):", "",
+                  "| hand pixels | frames | missed | availability | median_cm | p95_cm |", "|---|---|---|---|---|---|"]
+        lines += [f"| {k} | {v['frames']} | {v['missed']} | {f(v['availability'])} | {f(v['median_cm'])} | "
+                  f"{f(v['p95_cm'])} |" for k, v in seen.items()]
     lines += ["", "### By condition", "", "| condition | value | " + " | ".join(cols) + " |",
               "|" + "---|" * (len(cols) + 2)]
     for key, vals in result["by_condition"].items():

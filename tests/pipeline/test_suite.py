@@ -7,7 +7,7 @@ import pytest
 
 from pipeline.config import Config
 from pipeline.sources.episodes import BODY, FACE, HAND, OBJECT
-from pipeline.suite import by_condition, figures, landed_on, markdown, run_suite, truth_error_m
+from pipeline.suite import EpisodeScore, by_condition, by_visible, figures, landed_on, markdown, run_suite, truth_error_m
 
 ROBOT = np.array([0.5, 0.4, 0.5])
 
@@ -30,6 +30,25 @@ def test_a_wrong_estimate_is_said_to_be_on_what_it_touches() -> None:
     assert landed_on(np.array([0, 0.5, 1.0]), pts, cls, False) == -1  # a hand too little visible: no false hit
 
 
+def test_the_misses_are_told_by_how_much_of_the_hands_shows() -> None:
+    # Six frames: four with a hand in view (60, 300, 300 and 5000 px), one hidden, one with a few
+    # pixels the scorer does not count as visible; the 60 px one and one 300 px one are missed.
+    px = np.array([60, 300, 300, 5000, 0, 20], np.int32)
+    visible = np.array([True, True, True, True, False, False])
+    have = np.array([False, False, True, True, False, True])
+    err = np.array([np.nan, np.nan, 1.0, 3.0, np.nan, np.nan])
+    s = EpisodeScore(0, {}, visible, ~visible & (px == 0), have, err, np.full(6, -1, np.int8), have, err, [], {}, px)
+    got = by_visible([s])
+    assert list(got) == ["0-120", "120-500", "500-2000", ">=2000"]
+    assert got["0-120"] == {"frames": 1, "missed": 1, "availability": 0.0, "median_cm": got["0-120"]["median_cm"],
+                            "p95_cm": got["0-120"]["p95_cm"]} and np.isnan(got["0-120"]["median_cm"])
+    assert got["120-500"]["frames"] == 2 and got["120-500"]["missed"] == 1 and got["120-500"]["availability"] == 50.0
+    assert got["120-500"]["median_cm"] == 1.0 and got[">=2000"]["availability"] == 100.0
+    assert got["500-2000"]["frames"] == 0 and np.isnan(got["500-2000"]["availability"])
+    assert sum(v["frames"] for v in got.values()) == int(visible.sum())
+    assert by_visible([]) == {}
+
+
 @pytest.fixture(scope="module")
 def subset() -> tuple[dict, list]:  # type: ignore[type-arg]
     # A fixed subset (suite seed 0, episodes 0-15, 30 frames): CI's slice of the >= 200-episode run.
@@ -46,8 +65,12 @@ def test_the_subset_reports_every_figure(subset: tuple[dict, list]) -> None:  # 
     assert sum(v["episodes"] for v in result["by_condition"]["pose"].values()) == 16
     assert figures(scores) == {k: v for k, v in result.items() if k in figures(scores)}
     assert set(by_condition(scores)) == set(result["by_condition"])
+    seen = result["by_visible_px"]
+    assert sum(v["frames"] for v in seen.values()) == result["visible_frames"]
+    assert sum(v["missed"] for v in seen.values()) == round(result["visible_frames"] * (1 - result["availability"] / 100))
     md = markdown(result)
     assert "## Random suite" in md and "### By condition" in md and "### Worst episodes" in md
+    assert "### By how much of the hands shows" in md
 
 
 def test_the_subset_never_publishes_a_face(subset: tuple[dict, list]) -> None:  # type: ignore[type-arg]
