@@ -7,7 +7,16 @@ import pytest
 
 from pipeline.config import Config
 from pipeline.sources.episodes import BODY, FACE, HAND, OBJECT
-from pipeline.suite import EpisodeScore, by_condition, by_visible, figures, landed_on, markdown, run_suite, truth_error_m
+from pipeline.suite import (
+    EpisodeScore,
+    by_condition,
+    by_visible,
+    figures,
+    landed_on,
+    markdown,
+    run_suite,
+    truth_error_m,
+)
 
 ROBOT = np.array([0.5, 0.4, 0.5])
 
@@ -67,7 +76,7 @@ def test_the_subset_reports_every_figure(subset: tuple[dict, list]) -> None:  # 
     assert set(by_condition(scores)) == set(result["by_condition"])
     seen = result["by_visible_px"]
     assert sum(v["frames"] for v in seen.values()) == result["visible_frames"]
-    assert sum(v["missed"] for v in seen.values()) == round(result["visible_frames"] * (1 - result["availability"] / 100))
+    assert sum(v["missed"] for v in seen.values()) == sum(int((s.visible & ~s.have).sum()) for s in scores)
     md = markdown(result)
     assert "## Random suite" in md and "### By condition" in md and "### Worst episodes" in md
     assert "### By how much of the hands shows" in md
