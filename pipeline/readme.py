@@ -62,13 +62,11 @@ def random_block(report_json: Path) -> str:
     for _, key, v, fig in worst[:10]:
         lines.append(f"| {key} | {v} | {fig['episodes']} | {f(fig['availability'])} | {f(fig['median_cm'])} | "
                      f"{f(fig['p95_cm'])} | {fig['object_frames']} | {fig['body_frames']} |")
-    seen = r.get("by_visible_px") or {}
+    from pipeline.suite import visible_table
+
+    seen = visible_table(r.get("by_visible_px") or {})
     if seen:
-        lines += ["", "Where the misses lie, by how much of the person's hands shows (pixels at VGA; below 120 px a "
-                  "hand is smaller than the smallest skin cluster kept):", "",
-                  "| hand pixels | frames | missed | availability | median_cm | p95_cm |", "|---|---|---|---|---|---|"]
-        lines += [f"| {k} | {v['frames']} | {v['missed']} | {f(v['availability'])} | {f(v['median_cm'])} | "
-                  f"{f(v['p95_cm'])} |" for k, v in seen.items()]
+        lines += ["", "Where the misses lie: " + seen[0][0].lower() + seen[0][1:], *seen[1:]]
     why = r.get("unavailable_because", {})
     if why:
         lines += ["", "Why no position was published while a hand was visible (frames): " +

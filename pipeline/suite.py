@@ -281,6 +281,21 @@ def run_suite(episodes: int, seed: int, frames: int, config: Config, jobs: int |
     return result, scores
 
 
+def visible_table(seen: dict[str, dict[str, Any]]) -> list[str]:
+    """``by_visible``'s figures as a markdown table with its caption (no lines when there are none)."""
+    if not seen:
+        return []
+
+    def f(v: Any) -> str:
+        return "–" if isinstance(v, float) and not np.isfinite(v) else f"{v:g}" if isinstance(v, float) else str(v)
+
+    return ["Frames with a visible hand, by the pixels of the person's hands in view (VGA; below "
+            f"{VISIBLE_PX_EDGES[0]} px a hand is smaller than the smallest skin cluster kept):", "",
+            "| hand pixels | frames | missed | availability | median_cm | p95_cm |", "|---|---|---|---|---|---|",
+            *(f"| {k} | {v['frames']} | {v['missed']} | {f(v['availability'])} | {f(v['median_cm'])} | "
+              f"{f(v['p95_cm'])} |" for k, v in seen.items())]
+
+
 def markdown(result: dict[str, Any]) -> str:
     """The random suite's section of ``report.md``."""
 
@@ -298,14 +313,9 @@ def markdown(result: dict[str, Any]) -> str:
     missed = [t for t in result["targets"] if t["met"] is False]
     lines.append("Every target met." if not missed else "Targets missed: " + "; ".join(
         f"{t['metric']} {f(t['value'])} (target {t['op']} {t['target']:g})" for t in missed))
-    seen = result.get("by_visible_px") or {}
+    seen = visible_table(result.get("by_visible_px") or {})
     if seen:
-        lines += ["", "### By how much of the hands shows", "",
-                  "Frames with a visible hand, by the pixels of the person's hands in view (VGA; below 120 px "
-                  "a hand is smaller than the smallest skin cluster kept):", "",
-                  "| hand pixels | frames | missed | availability | median_cm | p95_cm |", "|---|---|---|---|---|---|"]
-        lines += [f"| {k} | {v['frames']} | {v['missed']} | {f(v['availability'])} | {f(v['median_cm'])} | "
-                  f"{f(v['p95_cm'])} |" for k, v in seen.items()]
+        lines += ["", "### By how much of the hands shows", "", *seen]
     lines += ["", "### By condition", "", "| condition | value | " + " | ".join(cols) + " |",
               "|" + "---|" * (len(cols) + 2)]
     for key, vals in result["by_condition"].items():
