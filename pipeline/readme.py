@@ -66,7 +66,7 @@ def random_block(report_json: Path) -> str:
 
     seen = visible_table(r.get("by_visible_px") or {})
     if seen:
-        lines += ["", "Where the misses lie: " + seen[0][0].lower() + seen[0][1:], *seen[1:]]
+        lines += ["", *seen]
     why = r.get("unavailable_because", {})
     if why:
         lines += ["", "Why no position was published while a hand was visible (frames): " +

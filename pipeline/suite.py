@@ -63,7 +63,7 @@ class EpisodeScore:
     skin_err_cm: np.ndarray
     frame_ms: list[float]
     miss_reasons: dict[str, int]  # why no position was published while a hand was visible
-    hand_px: np.ndarray | None = None  # int: pixels of the followed person's hands in view, at VGA
+    hand_px: np.ndarray  # int: pixels of the followed person's hands in view, at VGA
 
 
 def truth_error_m(est: np.ndarray, hands: np.ndarray, robot: np.ndarray) -> float:
@@ -211,19 +211,18 @@ def by_visible(scores: Sequence[EpisodeScore]) -> dict[str, dict[str, Any]]:
     """Over the frames with a visible hand, by how much of the hands shows (``VISIBLE_PX_EDGES``):
     frames, missed frames (no position), availability, median and p95 error. The targets are over all
     visible frames; this says where the misses lie."""
-    if not scores or any(s.hand_px is None for s in scores):
+    if not scores:
         return {}
     vis = np.concatenate([s.visible for s in scores])
-    px = np.concatenate([np.asarray(s.hand_px) for s in scores])
+    px = np.concatenate([s.hand_px for s in scores])
     have = np.concatenate([s.have for s in scores])
     err = np.concatenate([s.err_cm for s in scores])
-    edges = (0, *VISIBLE_PX_EDGES, None)
     out: dict[str, dict[str, Any]] = {}
-    for lo, hi in itertools.pairwise(edges):
-        sel = vis & (px >= lo) & (px < (hi if hi is not None else np.inf))
+    for lo, hi in itertools.pairwise((0, *VISIBLE_PX_EDGES, math.inf)):
+        sel = vis & (px >= lo) & (px < hi)
         e = err[sel & np.isfinite(err)]
         n = int(sel.sum())
-        out[f"{lo}-{hi}" if hi is not None else f">={lo}"] = {
+        out[f">={lo}" if math.isinf(hi) else f"{lo}-{hi}"] = {
             "frames": n, "missed": int((sel & ~have).sum()),
             "availability": round(100.0 * int((sel & have).sum()) / n, 2) if n else math.nan,
             "median_cm": round(float(np.median(e)), 2) if e.size else math.nan,
@@ -281,14 +280,16 @@ def run_suite(episodes: int, seed: int, frames: int, config: Config, jobs: int |
     return result, scores
 
 
+def _cell(v: Any) -> str:
+    """A figure as a table cell: "–" for NaN, floats as %g."""
+    return "–" if isinstance(v, float) and not np.isfinite(v) else f"{v:g}" if isinstance(v, float) else str(v)
+
+
 def visible_table(seen: dict[str, dict[str, Any]]) -> list[str]:
     """``by_visible``'s figures as a markdown table with its caption (no lines when there are none)."""
     if not seen:
         return []
-
-    def f(v: Any) -> str:
-        return "–" if isinstance(v, float) and not np.isfinite(v) else f"{v:g}" if isinstance(v, float) else str(v)
-
+    f = _cell
     return ["Frames with a visible hand, by the pixels of the person's hands in view (VGA; below "
             f"{VISIBLE_PX_EDGES[0]} px a hand is smaller than the smallest skin cluster kept):", "",
             "| hand pixels | frames | missed | availability | median_cm | p95_cm |", "|---|---|---|---|---|---|",
@@ -298,9 +299,7 @@ def visible_table(seen: dict[str, dict[str, Any]]) -> list[str]:
 
 def markdown(result: dict[str, Any]) -> str:
     """The random suite's section of ``report.md``."""
-
-    def f(v: Any) -> str:
-        return "–" if isinstance(v, float) and not np.isfinite(v) else f"{v:g}" if isinstance(v, float) else str(v)
+    f = _cell
 
     cols = ("episodes", "frames", "availability", "median_cm", "p95_cm", "face_frames", "object_frames",
             "body_frames", "false_rate")
