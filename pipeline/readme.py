@@ -74,6 +74,20 @@ def random_block(report_json: Path) -> str:
     return "\n".join(lines)
 
 
+def seeds_block(seeds_json: Path) -> str:
+    """The random suite over several seeds (``scripts/summarise_seeds.py``), with and without a skeleton."""
+    from pipeline.suite import seeds_table
+
+    data = json.loads(seeds_json.read_text())
+    m = data.get("machine") or {}
+    n = sorted({s["all"]["episodes"] for s in data["seeds"]})
+    fr = sorted({s["frames_per_episode"] for s in data["seeds"]})
+    head = (f"Suite seeds {', '.join(str(s['seed']) for s in data['seeds'])}, {'/'.join(map(str, n))} episodes "
+            f"x {'/'.join(map(str, fr))} frames each, VGA, default configuration, code {data['code']}"
+            + (f"; {m['cpu']}, {m['cores']} cores" if m else "") + ".")
+    return "\n".join([head, "", *seeds_table(data["seeds"])])
+
+
 def bench_block(bench_json: Path) -> str:
     from pipeline.bench import report
 
@@ -92,6 +106,8 @@ def blocks(root: Path) -> dict[str, str]:
         out["eval-results"] = eval_block(root / "docs" / "eval" / "report.json")
     if (root / "docs" / "random" / "report.json").is_file():
         out["random-results"] = random_block(root / "docs" / "random" / "report.json")
+    if (root / "docs" / "random" / "seeds.json").is_file():
+        out["random-seeds"] = seeds_block(root / "docs" / "random" / "seeds.json")
     if (root / "docs" / "multicam" / "multicam.json").is_file():
         out["multicam-results"] = multicam_block(root / "docs" / "multicam" / "multicam.json")
     if (root / "docs" / "bench.json").is_file():

@@ -41,6 +41,9 @@ ON_HAND_M = 0.10
 LABEL_RADIUS_M = 0.12
 TIE_M, TIE_FRACTION = 0.05, 0.05  # two hands this close to equally near the robot are both the followed hand
 
+# The drawn condition with no skeleton at any point (``by_skeleton``): skin is the only evidence.
+NO_SKELETON = ("skeleton", "lost_start")
+
 # Targets of the hypotheses issue (default config, >= 200 episodes).
 TARGETS: list[tuple[str, str, float]] = [
     ("availability", ">=", 95.0), ("median_cm", "<=", 2.0), ("p95_cm", "<=", 5.0), ("face_frames", "<=", 0),
@@ -230,6 +233,14 @@ def by_visible(scores: Sequence[EpisodeScore]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def by_skeleton(scores: Sequence[EpisodeScore]) -> dict[str, dict[str, Any]]:
+    """``figures`` over the episodes whose body tracker was lost from the start (``never``: skin is the
+    only evidence, at every frame) and over the rest (``seen``: a skeleton at some point, right or wrong)."""
+    key, value = NO_SKELETON
+    never = [s for s in scores if s.conditions.get(key) == value]
+    return {"never": figures(never), "seen": figures([s for s in scores if s.conditions.get(key) != value])}
+
+
 def check(fig: dict[str, Any]) -> list[dict[str, Any]]:
     """Each target with its value; ``met`` is None when there was nothing to measure it on."""
     out = []
@@ -274,6 +285,7 @@ def run_suite(episodes: int, seed: int, frames: int, config: Config, jobs: int |
         "targets": check(overall),
         "by_condition": by_condition(scores),
         "by_visible_px": by_visible(scores),
+        "by_skeleton": by_skeleton(scores),
         "episodes_detail": per_episode,
         "worst": [e["index"] for e in worst[:10]],
     }
@@ -329,3 +341,42 @@ def markdown(result: dict[str, Any]) -> str:
         lines.append(f"| {i} | {f(e['availability'])} | {f(e['median_cm'])} | {f(e['p95_cm'])} | {e['face_frames']} "
                      f"| {e['object_frames']} | {e['body_frames']} | {f(e['false_rate'])} | {cond} |")
     return "\n".join(lines) + "\n"
+
+
+# Other seeds of the suite: seed 0 is the one the rules were watched on (every episode traced there);
+# the same figures on other seeds say how far they carry to scenes nobody looked at. The body tracker
+# lost from the start is shown on its own: with no skeleton at any point, skin is the only evidence.
+SEED_FIGURES = ("availability", "median_cm", "p95_cm", "face_frames", "object_pct", "false_rate", "body_frames",
+                "other_hand_frames")
+
+
+SKELETON_GROUPS = (("seen", "a skeleton at some point"), ("never", "no skeleton at any point"))
+
+
+def seed_summary(result: dict[str, Any]) -> dict[str, Any]:
+    """A report's ``random`` object cut down to its figures and its targets met (of those it could be
+    measured on), in all and over each of ``by_skeleton``'s groups."""
+    def cut(fig: dict[str, Any]) -> dict[str, Any]:
+        checked = [t["met"] for t in check(fig) if t["met"] is not None]  # not those with nothing to measure
+        return {"episodes": fig["episodes"], **{k: fig[k] for k in SEED_FIGURES},
+                "met": sum(checked), "targets": len(checked)}
+
+    groups = result.get("by_skeleton") or {}
+    return {"seed": result["seed"], "frames_per_episode": result.get("frames_per_episode"),
+            "sensor": result.get("sensor", "as_rendered"), "all": cut(result),
+            **{g: cut(groups[g]) for g, _ in SKELETON_GROUPS if groups.get(g)}}
+
+
+def seeds_table(summaries: Sequence[dict[str, Any]]) -> list[str]:
+    """``seed_summary`` rows as a markdown table: each seed in all, then each seed by skeleton group;
+    the targets' goals in the header."""
+    goals = {m: f"{op} {v:g}" for m, op, v in TARGETS}
+    head = [f"{c} ({goals[c]})" if c in goals else c for c in SEED_FIGURES]
+    lines = ["| seed | episodes | " + " | ".join(head) + " | targets met |", "|" + "---|" * (len(head) + 3)]
+    for group, label in (("all", ""), *SKELETON_GROUPS):
+        for s in summaries:
+            a = s.get(group)
+            if a:
+                lines.append(f"| {s['seed']}{', ' + label if label else ''} | {a['episodes']} | "
+                             + " | ".join(_cell(a[c]) for c in SEED_FIGURES) + f" | {a['met']}/{a['targets']} |")
+    return lines

@@ -11,7 +11,8 @@ from pipeline.readme import blocks
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("name", ["config-reference", "eval-results", "random-results", "bench-results"])
+@pytest.mark.parametrize("name", ["config-reference", "eval-results", "random-results", "random-seeds",
+                                  "bench-results"])
 def test_generated_block_is_current(name: str) -> None:
     readme = (ROOT / "README.md").read_text()
     made = blocks(ROOT)

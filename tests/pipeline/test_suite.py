@@ -10,11 +10,14 @@ from pipeline.sources.episodes import BODY, FACE, HAND, OBJECT
 from pipeline.suite import (
     EpisodeScore,
     by_condition,
+    by_skeleton,
     by_visible,
     figures,
     landed_on,
     markdown,
     run_suite,
+    seed_summary,
+    seeds_table,
     truth_error_m,
 )
 
@@ -58,6 +61,36 @@ def test_the_misses_are_told_by_how_much_of_the_hands_shows() -> None:
     assert by_visible([]) == {}
 
 
+def _episode(index: int, skeleton: str, have: list[bool]) -> EpisodeScore:
+    """Four frames, all with a visible hand; an estimate 1 cm off where there is one."""
+    h = np.array(have)
+    vis = np.ones(4, bool)
+    err = np.where(h, 1.0, np.nan)
+    return EpisodeScore(index, {"skeleton": skeleton}, vis, ~vis, h, err, np.full(4, -1, np.int8), h, err, [], {},
+                        np.full(4, 900, np.int32))
+
+
+def test_the_seeds_are_summed_up_with_and_without_a_skeleton() -> None:
+    # Two episodes with a skeleton (all frames found) and one whose skeleton was never there (half).
+    scores = [_episode(0, "ok", [True] * 4), _episode(1, "frozen", [True] * 4),
+              _episode(2, "lost_start", [True, False, True, False])]
+    groups = by_skeleton(scores)
+    assert groups["seen"]["episodes"] == 2 and groups["seen"]["availability"] == 100.0
+    assert groups["never"]["episodes"] == 1 and groups["never"]["availability"] == 50.0
+    result = {"seed": 7, **figures(scores), "targets": [], "by_skeleton": groups}
+    s = seed_summary(result)
+    assert s["seed"] == 7 and s["all"]["availability"] == pytest.approx(83.33)
+    # The targets are checked afresh on each group: availability fails without a skeleton only; with
+    # no frame where the hand is hidden the false rate has nothing to be measured on.
+    assert s["seen"]["met"] == s["seen"]["targets"] == 5 and s["never"]["met"] == 4
+    rows = seeds_table([s])
+    assert rows[0].startswith("| seed | episodes | availability (>= 95)") and len(rows) == 5
+    assert rows[2].startswith("| 7 | 3 | 83.33") and rows[3].startswith("| 7, a skeleton at some point | 2 | 100")
+    assert rows[4].startswith("| 7, no skeleton at any point | 1 | 50") and rows[4].endswith("| 4/5 |")
+    # A report without the groups (older code) gives its overall row only.
+    assert len(seeds_table([seed_summary({k: v for k, v in result.items() if k != "by_skeleton"})])) == 3
+
+
 @pytest.fixture(scope="module")
 def subset() -> tuple[dict, list]:  # type: ignore[type-arg]
     # A fixed subset (suite seed 0, episodes 0-15, 30 frames): CI's slice of the >= 200-episode run.
@@ -80,6 +113,7 @@ def test_the_subset_reports_every_figure(subset: tuple[dict, list]) -> None:  # 
     md = markdown(result)
     assert "## Random suite" in md and "### By condition" in md and "### Worst episodes" in md
     assert "### By how much of the hands shows" in md
+    assert result["by_skeleton"] == by_skeleton(scores)
 
 
 def test_the_subset_never_publishes_a_face(subset: tuple[dict, list]) -> None:  # type: ignore[type-arg]
