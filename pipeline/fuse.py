@@ -42,6 +42,7 @@ class CameraReport:
     covariance: np.ndarray | None  # 3x3, m^2
     velocity: np.ndarray | None
     reason: str | None = None  # why no position (the camera's, or a frame problem here)
+    skeleton: bool = False  # the camera's body tracker had a hand to compare with
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,7 @@ class FusedHand:
     cameras: tuple[str, ...]  # contributed
     rejected: tuple[str, ...]  # fresh with a hand but outside the gate
     reason: str | None
+    skeleton: bool = False  # a contributing camera's body tracker had a hand to compare with
 
 
 def _vec(d: Any) -> np.ndarray | None:
@@ -91,7 +93,7 @@ def report_from_message(camera: str, msg: dict[str, Any], received_s: float, cfg
         pos = R @ pos + np.asarray(cam.base_from_camera.translation_m)
         vel = None if vel is None else R @ vel
         cov = None if cov is None else R @ cov @ R.T
-    return CameraReport(camera, seq, stamp, received_s, pos, cov, vel, reason)
+    return CameraReport(camera, seq, stamp, received_s, pos, cov, vel, reason, msg.get("skeleton") is True)
 
 
 # What states() reports per camera (``/api/health`` and ``/metrics`` use this one list).
@@ -135,7 +137,7 @@ class FuseCore:
 
     def _fuse(self, t: float, fc: FuseConfig) -> FusedHand:
         names = [c.name for c in fc.cameras] if fc.cameras else sorted(self.cameras)
-        xs, ps, vs, who = [], [], [], []
+        xs, ps, vs, who, skel = [], [], [], [], []
         for name in names:
             st = self.cameras.get(name)
             if st is None or st.latest is None:
@@ -156,6 +158,7 @@ class FuseCore:
             ps.append(p)
             vs.append(r.velocity)
             who.append(name)
+            skel.append(r.skeleton)
         keep = self._gate(t, xs, ps, fc)
         rejected = tuple(who[i] for i in range(len(who)) if i not in keep)
         for name in rejected:
@@ -184,7 +187,7 @@ class FuseCore:
             self.cameras[name].contributed += 1
             self.cameras[name].last_role = "contributing"
         self.track_pos, self.track_vel, self.track_stamp = pos, vel, t
-        return FusedHand(self.seq, t, pos, cov, vel, used, rejected, None)
+        return FusedHand(self.seq, t, pos, cov, vel, used, rejected, None, any(skel[i] for i in keep))
 
     def _gate(self, t: float, xs: list[np.ndarray], ps: list[np.ndarray], fc: FuseConfig) -> list[int]:
         if not xs:

@@ -111,6 +111,7 @@ def fused_message(f: FusedHand, frame_id: str) -> dict[str, Any]:
     msg = message("/hand_followed", f.seq, f.stamp_s, frame_id, pos, "fused" if pos else None,
                   "tracking" if pos else "waiting", f.reason, cov)
     msg["velocity"] = position(_vec3(f.velocity))
+    msg["skeleton"] = f.skeleton
     msg["cameras"] = list(f.cameras)
     msg["rejected"] = list(f.rejected)
     return msg

@@ -33,4 +33,5 @@ def predict(anchor: dict[str, Any], t_s: float, accel_noise: float, max_horizon_
     cov = cov0 + (np.eye(3) * grow).ravel()
     return {"topic": "/hand_followed", "seq": anchor["seq"], "stamp": t_s, "published": time.time(),
             "frame_id": anchor["frame_id"], "position": pos, "source": "predicted", "state": "tracking",
-            "reason": None, "covariance": [float(c) for c in cov], "velocity": v, "horizon_s": round(dt, 6)}
+            "reason": None, "covariance": [float(c) for c in cov], "velocity": v, "horizon_s": round(dt, 6),
+            "skeleton": anchor.get("skeleton")}

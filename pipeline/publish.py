@@ -3,7 +3,8 @@
 Every topic uses one message shape: ``{"topic", "seq", "stamp", "frame_id", "position", "source",
 "state", "reason", "covariance"}`` with ``position`` ``{"x","y","z"}`` in metres (camera optical
 frame) or null and ``covariance`` the 3x3 position covariance (m^2, row-major, 9 numbers) or null.
-``/object`` also carries ``filtered``: the skin branch's Kalman estimate.
+``/object`` also carries ``filtered``: the skin branch's Kalman estimate; ``/hand_followed`` carries
+``velocity`` and ``skeleton`` (whether a fresh, unfrozen body-tracker hand was there this frame).
 """
 
 from __future__ import annotations
@@ -97,6 +98,9 @@ def pose_message(pose: HandPose, frame: OutputFrame | str) -> dict[str, Any]:
     msg = message("/hand_followed", pose.seq, pose.stamp_s, of.frame_id, of.point(pose.position_m), pose.source,
                   pose.state, pose.reason, of.covariance(pose.covariance_m2))
     msg["velocity"] = position(of.vector(pose.velocity_m_s))
+    # Was a body-tracker hand there to compare with (fresh, not frozen)? Without one the position
+    # rests on skin alone, which the random suite finds far less reliable (README, "Other seeds").
+    msg["skeleton"] = pose.skeleton_m is not None
     return msg
 
 

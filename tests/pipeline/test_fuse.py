@@ -31,6 +31,22 @@ def test_two_cameras_fuse_by_covariance() -> None:
     # Information-weighted: weights 1/0.01^2 and 1/0.02^2 -> 0.8 / 0.2.
     assert f.position[0] == pytest.approx(0.8 * 0.0 + 0.2 * 0.03, abs=1e-4)
     assert f.covariance[0, 0] < 0.01 ** 2  # more certain than the best camera alone
+    assert f.skeleton is False  # neither camera's body tracker had a hand
+
+
+def test_the_fused_hand_rests_on_a_skeleton_where_a_contributing_camera_had_one() -> None:
+    import dataclasses
+
+    core = FuseCore()
+    core.update(rep("a", 1.0, [0.0, 0.0, 1.0]), FC)
+    f = core.update(dataclasses.replace(rep("b", 1.0, [0.01, 0.0, 1.0]), skeleton=True), FC)
+    assert f is not None and f.cameras == ("a", "b") and f.skeleton is True
+    # One that is rejected (far from the others) does not lend the fused hand its skeleton.
+    core = FuseCore()
+    core.update(rep("a", 1.0, [0.0, 0.0, 1.0]), FC)
+    core.update(rep("b", 1.0, [0.01, 0.0, 1.0]), FC)
+    f = core.update(dataclasses.replace(rep("c", 1.0, [0.8, 0.0, 1.0]), skeleton=True), FC)
+    assert f is not None and "c" in f.rejected and f.skeleton is False
 
 
 def test_an_older_report_is_moved_along_its_velocity_and_trusted_less() -> None:
@@ -130,6 +146,8 @@ def test_messages_in_the_base_frame_pass_and_camera_frames_are_transformed_or_re
     assert r.velocity is not None and np.allclose(r.velocity, [0.0, 0.1, 0.0])
     assert r.covariance is not None and r.covariance[0, 0] == pytest.approx(1e-4)
     assert report_from_message("a", {**_msg("base_link"), "stamp": None}, 0.0, CFG).position is None
+    assert report_from_message("a", {**_msg("base_link"), "skeleton": True}, 0.0, CFG).skeleton is True
+    assert report_from_message("a", {**_msg("base_link"), "skeleton": "yes"}, 0.0, CFG).skeleton is False
 
 
 def test_fuse_config_validation() -> None:

@@ -38,6 +38,10 @@ def test_quaternion_and_transform() -> None:
     assert msg["frame_id"] == "base_link"
     assert [msg["position"][k] for k in "xyz"] == pytest.approx((R_BC @ [0.1, 0.2, 1.5] + T_BC).tolist())
     assert [msg["velocity"][k] for k in "xyz"] == pytest.approx([-0.5, 0.0, 0.0])
+    # No body-tracker hand to compare with: the position rests on skin alone, and says so.
+    assert msg["skeleton"] is False
+    assert pose_message(HandPose(3, 1.0, (0.1, 0.2, 1.5), "skeleton", "tracking", None,
+                                 skeleton_m=(0.1, 0.2, 1.5)), of)["skeleton"] is True
     assert output_frame(Config()).frame_id == "camera" and output_frame(Config()).point((1.0, 2.0, 3.0)) == (1, 2, 3)
 
 
@@ -48,6 +52,7 @@ def test_tracking_in_the_base_frame_is_the_camera_track_transformed() -> None:
     n = 0
     for c, b in zip(cam, base, strict=True):
         assert b["frame_id"] == "base_link" and c["frame_id"] == "camera"
+        assert c["skeleton"] is b["skeleton"] and isinstance(c["skeleton"], bool)
         if c["position"] is None:
             assert b["position"] is None
             continue

@@ -15,7 +15,7 @@ from websockets.sync.client import connect
 from tests.conftest import ServerProcess, ground_truth
 
 FIELDS = {"topic", "seq", "stamp", "published", "frame_id", "position", "source", "state", "reason", "covariance",
-          "velocity"}
+          "velocity", "skeleton"}
 
 
 def receive_for(url: str, seconds: float, until: Any = None) -> list[dict[str, Any]]:
@@ -51,6 +51,8 @@ def test_hand_stream_tracks_the_synthetic_hand_within_3cm(server: ServerProcess)
     errors = [np.linalg.norm([m["position"][k] for k in "xyz"] - ground_truth(m["seq"])) for m in with_pos]
     assert max(errors) < 0.03, f"max error {max(errors):.3f} m"
     assert all(m["state"] == "tracking" and m["source"] in ("skin", "skeleton") for m in with_pos)
+    # The synthetic person's body tracker is healthy: the positions do not rest on skin alone.
+    assert all(isinstance(m["skeleton"], bool) for m in msgs) and any(m["skeleton"] for m in with_pos)
     seqs = [m["seq"] for m in msgs]
     assert seqs == sorted(seqs)
     assert abs(msgs[-1]["stamp"] - time.time()) < 2.0  # capture time, wall clock
