@@ -34,6 +34,8 @@ function setBadge(state, reason) {
 }
 
 let stamps = [];
+let skelSeen = [];  // [time, had a body-tracker hand] for the positions of the last SKEL_WINDOW_S
+const SKEL_WINDOW_S = 2;
 const series = { skin: [], skelhand: [], selected: [], latency: [] };
 const rates = {};
 
@@ -50,6 +52,13 @@ function onTopic(m) {
     $("py").textContent = p ? fmt(p[1]) : "–";
     $("pz").textContent = p ? fmt(p[2]) : "–";
     $("psrc").textContent = m.source || "–";
+    // Held over a window, not per frame: a skin-only frame now and then should read as a share, not flicker.
+    if (p) skelSeen.push([now, m.skeleton !== false]);
+    skelSeen = skelSeen.filter((s) => s[0] > now - SKEL_WINDOW_S);
+    const alone = skelSeen.filter((s) => !s[1]).length;
+    $("pskel").textContent = !skelSeen.length ? "–" : alone
+      ? `skin only in ${Math.round((100 * alone) / skelSeen.length)} % (last ${SKEL_WINDOW_S} s)` : "body tracker present";
+    $("pskel").classList.toggle("warn", alone > 0);
     $("pseq").textContent = m.seq;
     const t = performance.now();
     stamps.push(t);

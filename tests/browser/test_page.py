@@ -48,6 +48,7 @@ def test_page_shows_tracking_live_view_overlays_and_nodes(server: ServerProcess,
     first = page.locator("#pseq").inner_text()
     expect(page.locator("#pseq")).not_to_have_text(first, timeout=3_000)  # the pose updates
     assert page.locator("#pz").inner_text() != "–"
+    expect(page.locator("#pskel")).to_have_text("body tracker present", timeout=3_000)  # a healthy skeleton
     wrap = page.locator("#view-wrap")
     expect(wrap).not_to_have_attribute("data-seq", "-1", timeout=5_000)
     seq = wrap.get_attribute("data-seq")
@@ -145,6 +146,21 @@ def test_badge_turns_waiting_when_the_skin_is_hidden(server: ServerProcess, brow
         server.patch("/api/config", original)
     expect(page.locator("#badge")).to_have_attribute("data-state", "tracking", timeout=5_000)
     page.close()
+
+
+def test_skin_only_positions_are_shown_as_such(server: ServerProcess, page: Page) -> None:
+    # Under the car the body tracker loses the person: positions rest on skin alone part of the time.
+    original = server.get("/api/config").json()
+    page.goto(server.base + "/")
+    expect(page.locator("#pskel")).to_have_text("body tracker present", timeout=10_000)
+    try:
+        assert server.patch("/api/config", {"source": {"scenario": "under_car"}}).status_code == 200
+        expect(page.locator("#pskel")).to_contain_text("skin only in", timeout=15_000)
+        expect(page.locator("#pskel")).to_have_class("warn")
+    finally:
+        server.patch("/api/config", original)
+    expect(page.locator("#pskel")).to_have_text("body tracker present", timeout=15_000)
+    expect(page.locator("#pskel")).not_to_have_class("warn")
 
 
 def test_page_reconnects_after_a_server_restart(tmp_path: Path, browser: Browser) -> None:
