@@ -78,6 +78,7 @@ class TrackingGraph(Graph):
             "reason": h.reason,
             "nodes": self.node_stats(),
             "selected": dict(self.selector.selected),
+            "skin_only": self.selector.skin_only,
             "clients": self.bus.stats(),
             "skin_thresholds": self.skin_node.tuner.snapshot() if self.config.skin.adaptive.enabled else None,
             "skin_calibration": self.skin_node.calibrator.snapshot(),

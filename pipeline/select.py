@@ -149,6 +149,7 @@ class SelectorNode:
     def __init__(self) -> None:
         self.waiting_reason: str | None = None
         self.selected: dict[str, int] = {"skin": 0, "skeleton": 0, "fused": 0}
+        self.skin_only = 0  # positions published with no body-tracker hand to compare with
         self._last_skin: tuple[Vec3, float] | None = None
         self._frozen = FrozenJoints()
         self._jitter = JointJitter()
@@ -208,6 +209,7 @@ class SelectorNode:
               reason: str | None, skel: Vec3 | None) -> HandPose:
         if src is not None:
             self.selected[src] += 1
+            self.skin_only += skel is None
         self.waiting_reason = reason if state == "waiting" else None
         cov: tuple[float, ...] | None = None
         if src in ("skin", "fused"):

@@ -81,6 +81,8 @@ class GraphCollector(Collector):
             for source, n in health["selected"].items():
                 sel.add_metric([source], float(n))
             yield sel
+            yield CounterMetricFamily("handtrack_selector_skin_only", "positions published with no body-tracker hand "
+                                      "to compare with (resting on skin alone)", value=health.get("skin_only", 0))
             return
         # handtrack fuse: per camera, instead of the selector's sources.
         cage = GaugeMetricFamily("handtrack_fuse_camera_age_seconds", "age of the camera's newest report",

@@ -61,6 +61,15 @@ def test_selector_counts_and_uses_skin_when_the_skeleton_is_wrong() -> None:
     p = node.process(cfg, skin(1, 0.033), joints(stamp=0.033, left=(0.31, 0.1, 1.21)))
     assert p.source == "skeleton"
     assert node.selected == {"skin": 1, "skeleton": 1, "fused": 0}
+    assert node.skin_only == 0  # a skeleton hand was there both times, wrong the first time
+
+
+def test_positions_with_no_skeleton_hand_are_counted_as_skin_only() -> None:
+    node = SelectorNode()
+    p = node.process(Config(), skin(10, 1.0), joints(stamp=0.5, left=(0.31, 0.1, 1.2)))  # stale
+    assert p.source == "skin" and p.skeleton_m is None and node.skin_only == 1
+    node.process(Config(), skin(11, 1.033), joints(stamp=1.033, left=(0.31, 0.1, 1.2)))
+    assert node.skin_only == 1 and node.selected["skeleton"] == 1
 
 
 def test_stale_skeleton_counts_as_absent() -> None:

@@ -81,6 +81,7 @@ def test_health_reports_every_node(server: ServerProcess) -> None:
         assert 10 < node["hz"] < 40 and node["state"] == "ok" and node["restarts"] == 0
         assert node["p50_ms"] <= node["p99_ms"]
     assert h["selected"]["skin"] + h["selected"]["skeleton"] > 0
+    assert 0 <= h["skin_only"] <= sum(h["selected"].values())
 
 
 def test_stream_of_chosen_topics(server: ServerProcess) -> None:

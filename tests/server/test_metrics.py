@@ -21,7 +21,7 @@ def test_metrics_name_every_node_and_count_like_health(server: ServerProcess) ->
     fams = families(r.text)
     for name in ("handtrack_state", "handtrack_node_rate_hertz", "handtrack_node_processing_seconds",
                  "handtrack_node_processed", "handtrack_node_restarts", "handtrack_node_state", "handtrack_clients",
-                 "handtrack_messages_dropped", "handtrack_selector_selected"):
+                 "handtrack_messages_dropped", "handtrack_selector_selected", "handtrack_selector_skin_only"):
         assert name in fams, name
     samples = {(s.name, tuple(sorted(s.labels.items()))): s.value
                for f in fams.values() for s in f.samples}  # type: ignore[attr-defined]
