@@ -82,8 +82,16 @@ def seeds_block(seeds_json: Path) -> str:
     m = data.get("machine") or {}
     n = sorted({s["all"]["episodes"] for s in data["seeds"]})
     fr = sorted({s["frames_per_episode"] for s in data["seeds"]})
-    head = (f"Suite seeds {', '.join(str(s['seed']) for s in data['seeds'])}, {'/'.join(map(str, n))} episodes "
-            f"x {'/'.join(map(str, fr))} frames each, VGA, default configuration, code {data['code']}"
+    seeds = list(dict.fromkeys(s["seed"] for s in data["seeds"]))
+    by_seed: dict[int, list[str]] = {}
+    for s in data["seeds"]:
+        if s.get("sensor", "as_rendered") != "as_rendered":
+            by_seed.setdefault(s["seed"], []).append(f"`{s['sensor']}`")
+    others = [f"seed {k} also through the {' and '.join(v)} sensor{'s' if len(v) > 1 else ''}"
+              for k, v in by_seed.items()]
+    head = (f"Suite seeds {', '.join(map(str, seeds))}" + (f" ({', '.join(others)})" if others else "")
+            + f", {'/'.join(map(str, n))} episodes x {'/'.join(map(str, fr))} frames each, VGA, default "
+            f"configuration, code {data['code']}"
             + (f"; {m['cpu']}, {m['cores']} cores" if m else "") + ".")
     return "\n".join([head, "", *seeds_table(data["seeds"])])
 

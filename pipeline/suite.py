@@ -376,7 +376,9 @@ def seeds_table(summaries: Sequence[dict[str, Any]]) -> list[str]:
     for group, label in (("all", ""), *SKELETON_GROUPS):
         for s in summaries:
             a = s.get(group)
+            sensor = s.get("sensor", "as_rendered")
+            name = f"{s['seed']}" + (f" (sensor {sensor})" if sensor != "as_rendered" else "")
             if a:
-                lines.append(f"| {s['seed']}{', ' + label if label else ''} | {a['episodes']} | "
+                lines.append(f"| {name}{', ' + label if label else ''} | {a['episodes']} | "
                              + " | ".join(_cell(a[c]) for c in SEED_FIGURES) + f" | {a['met']}/{a['targets']} |")
     return lines

@@ -87,6 +87,8 @@ def test_the_seeds_are_summed_up_with_and_without_a_skeleton() -> None:
     assert rows[0].startswith("| seed | episodes | availability (>= 95)") and len(rows) == 5
     assert rows[2].startswith("| 7 | 3 | 83.33") and rows[3].startswith("| 7, a skeleton at some point | 2 | 100")
     assert rows[4].startswith("| 7, no skeleton at any point | 1 | 50") and rows[4].endswith("| 4/5 |")
+    # Another sensor is named in the row.
+    assert seeds_table([{**s, "sensor": "clean"}])[2].startswith("| 7 (sensor clean) | 3 |")
     # A report without the groups (older code) gives its overall row only.
     assert len(seeds_table([seed_summary({k: v for k, v in result.items() if k != "by_skeleton"})])) == 3
 
