@@ -27,12 +27,12 @@ def eval_block(report_json: Path) -> str:
 def random_block(report_json: Path) -> str:
     """The random suite's headline, its targets, the previous pipeline on the same episodes (when the
     report has it) and the conditions that cost the most."""
+    from pipeline.suite import cell as f
+    from pipeline.suite import visible_table
+
     data = json.loads(report_json.read_text())
     r = data["random"]
     m = data["machine"]
-
-    def f(v: object) -> str:
-        return "–" if isinstance(v, float) and v != v else f"{v:g}" if isinstance(v, float) else str(v)
 
     cols = ("availability", "median_cm", "p95_cm", "face_frames", "object_frames", "object_pct", "body_frames",
             "other_hand_frames", "false_rate")
@@ -62,8 +62,6 @@ def random_block(report_json: Path) -> str:
     for _, key, v, fig in worst[:10]:
         lines.append(f"| {key} | {v} | {fig['episodes']} | {f(fig['availability'])} | {f(fig['median_cm'])} | "
                      f"{f(fig['p95_cm'])} | {fig['object_frames']} | {fig['body_frames']} |")
-    from pipeline.suite import visible_table
-
     seen = visible_table(r.get("by_visible_px") or {})
     if seen:
         lines += ["", *seen]

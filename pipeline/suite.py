@@ -146,6 +146,12 @@ def run_episode(seed: int, index: int, frames: int, config_json: dict[str, Any],
                         list(run.frame_times_s), misses, np.rint(px).astype(np.int32))
 
 
+def _spread(e: np.ndarray) -> dict[str, float]:
+    """Median and p95 of the errors ``e`` (cm, finite), rounded; NaN when there are none."""
+    return {"median_cm": round(float(np.median(e)), 2) if e.size else math.nan,
+            "p95_cm": round(float(np.percentile(e, 95)), 2) if e.size else math.nan}
+
+
 def figures(scores: Sequence[EpisodeScore]) -> dict[str, Any]:
     """The suite's figures over ``scores`` (all episodes, or those of one condition)."""
     from pipeline.sources.episodes import BODY, FACE, HAND, OBJECT, OTHER
@@ -176,8 +182,7 @@ def figures(scores: Sequence[EpisodeScore]) -> dict[str, Any]:
         "frames": n,
         "visible_frames": int(vis.sum()),
         "availability": pct(int((vis & have).sum()), int(vis.sum())),
-        "median_cm": round(float(np.median(e)), 2) if e.size else math.nan,
-        "p95_cm": round(float(np.percentile(e, 95)), 2) if e.size else math.nan,
+        **_spread(e),
         "face_frames": int((landed == FACE).sum()),
         "object_frames": obj,
         "object_pct": pct(obj, n),
@@ -187,8 +192,7 @@ def figures(scores: Sequence[EpisodeScore]) -> dict[str, Any]:
         "false_rate": pct(int((have & hid).sum()), int(hid.sum())),
         "unavailable_because": dict(sorted(misses.items(), key=lambda kv: -kv[1])[:8]),
         "skin": {"availability": pct(int((vis & skin_have).sum()), int(vis.sum())),
-                 "median_cm": round(float(np.median(se)), 2) if se.size else math.nan,
-                 "p95_cm": round(float(np.percentile(se, 95)), 2) if se.size else math.nan},
+                 **_spread(se)},
     }
 
 
@@ -227,9 +231,7 @@ def by_visible(scores: Sequence[EpisodeScore]) -> dict[str, dict[str, Any]]:
         n = int(sel.sum())
         out[f">={lo}" if math.isinf(hi) else f"{lo}-{hi}"] = {
             "frames": n, "missed": int((sel & ~have).sum()),
-            "availability": round(100.0 * int((sel & have).sum()) / n, 2) if n else math.nan,
-            "median_cm": round(float(np.median(e)), 2) if e.size else math.nan,
-            "p95_cm": round(float(np.percentile(e, 95)), 2) if e.size else math.nan}
+            "availability": round(100.0 * int((sel & have).sum()) / n, 2) if n else math.nan, **_spread(e)}
     return out
 
 
@@ -292,7 +294,7 @@ def run_suite(episodes: int, seed: int, frames: int, config: Config, jobs: int |
     return result, scores
 
 
-def _cell(v: Any) -> str:
+def cell(v: Any) -> str:
     """A figure as a table cell: "–" for NaN, floats as %g."""
     return "–" if isinstance(v, float) and not np.isfinite(v) else f"{v:g}" if isinstance(v, float) else str(v)
 
@@ -301,7 +303,7 @@ def visible_table(seen: dict[str, dict[str, Any]]) -> list[str]:
     """``by_visible``'s figures as a markdown table with its caption (no lines when there are none)."""
     if not seen:
         return []
-    f = _cell
+    f = cell
     return ["Frames with a visible hand, by the pixels of the person's hands in view (VGA; below "
             f"{VISIBLE_PX_EDGES[0]} px a hand is smaller than the smallest skin cluster kept):", "",
             "| hand pixels | frames | missed | availability | median_cm | p95_cm |", "|---|---|---|---|---|---|",
@@ -311,7 +313,7 @@ def visible_table(seen: dict[str, dict[str, Any]]) -> list[str]:
 
 def markdown(result: dict[str, Any]) -> str:
     """The random suite's section of ``report.md``."""
-    f = _cell
+    f = cell
 
     cols = ("episodes", "frames", "availability", "median_cm", "p95_cm", "face_frames", "object_frames",
             "body_frames", "false_rate")
@@ -376,9 +378,9 @@ def seeds_table(summaries: Sequence[dict[str, Any]]) -> list[str]:
     for group, label in (("all", ""), *SKELETON_GROUPS):
         for s in summaries:
             a = s.get(group)
-            sensor = s.get("sensor", "as_rendered")
-            name = f"{s['seed']}" + (f" (sensor {sensor})" if sensor != "as_rendered" else "")
             if a:
+                sensor = s.get("sensor", "as_rendered")
+                name = f"{s['seed']}" + (f" (sensor {sensor})" if sensor != "as_rendered" else "")
                 lines.append(f"| {name}{', ' + label if label else ''} | {a['episodes']} | "
-                             + " | ".join(_cell(a[c]) for c in SEED_FIGURES) + f" | {a['met']}/{a['targets']} |")
+                             + " | ".join(cell(a[c]) for c in SEED_FIGURES) + f" | {a['met']}/{a['targets']} |")
     return lines
