@@ -85,8 +85,11 @@ def seeds_block(seeds_json: Path) -> str:
     for s in data["seeds"]:
         if s.get("sensor", "as_rendered") != "as_rendered":
             by_seed.setdefault(s["seed"], []).append(f"`{s['sensor']}`")
-    others = [f"seed {k} also through the {' and '.join(v)} sensor{'s' if len(v) > 1 else ''}"
-              for k, v in by_seed.items()]
+    def listed(v: list[str]) -> str:
+        return v[0] if len(v) == 1 else f"{', '.join(v[:-1])} and {v[-1]}"
+
+    others = [f"seed {k} also through the {listed(v)} sensor{'s' if len(v) > 1 else ''}"
+              for k, v in sorted(by_seed.items())]
     head = (f"Suite seeds {', '.join(map(str, seeds))}" + (f" ({', '.join(others)})" if others else "")
             + f", {'/'.join(map(str, n))} episodes x {'/'.join(map(str, fr))} frames each, VGA, default "
             f"configuration, code {data['code']}"

@@ -1,7 +1,7 @@
 """Sensor variants for the random suite (``handtrack eval --random N --sensor S``): each rendered frame
 degraded before tracking, the truth unchanged. The rules' constants were set for a Kinect-class
-sensor (its depth noise model, its resolution); these variants show how they hold on a worse or
-different one."""
+sensor (its depth noise model, its resolution) and for this renderer's bodies; these variants show
+how they hold on a worse or different one (``joined``: another body model, not a sensor)."""
 
 from __future__ import annotations
 
@@ -20,6 +20,9 @@ SENSORS = {
             "a RealSense-class camera's), rendered so",
     "clean": "a noise-free sensor, as another renderer would give: no depth or colour noise (depth in whole "
              "millimetres, colour in 8 bits as before), the scene the same",
+    "joined": "another body model, as a mesh renderer would give: every forearm joined to its hand at a "
+              "wrist about 3 cm thick (the suite's ellipsoids taper to a waist there, with background between), "
+              "the scene otherwise the same",
     "shadows": "structured-light shadows: no depth where the projector, 7.5 cm to the camera's right, is "
                "hidden by a nearer surface (a band left of every nearer edge, as wide as the disparity step)",
 }
@@ -27,6 +30,8 @@ SENSORS = {
 FOCAL_SCALE = {"wide": 0.75}
 # ... and with the sensor's noise times this.
 NOISE_SCALE = {"clean": 0.0}
+# ... and with this body model (``Episode(joined_wrist=True)``).
+JOINED = frozenset({"joined"})
 PROJECTOR_BASELINE_M = 0.075  # a Kinect-class projector-to-camera baseline
 MAX_SHADOW_PX = 96  # wider than any step of disparity between 0.4 m and infinity at VGA
 
@@ -44,8 +49,8 @@ def degrade(frame: Any, sensor: str, rng: np.random.Generator) -> Any:
     import cv2
 
     check(sensor)
-    if sensor == "as_rendered" or sensor in FOCAL_SCALE or sensor in NOISE_SCALE:  # rendered so, not applied after
-        return frame
+    if sensor == "as_rendered" or sensor in FOCAL_SCALE or sensor in NOISE_SCALE or sensor in JOINED:
+        return frame  # rendered so, not applied after
     if sensor == "upscaled":
         K = frame.K.copy()
         K[:2] *= 2.0

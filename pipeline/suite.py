@@ -34,7 +34,7 @@ import numpy as np
 
 from pipeline.config import Config, apply_patch
 from pipeline.evaluate import positions, run_jobs
-from pipeline.sensors import FOCAL_SCALE, NOISE_SCALE, degrade
+from pipeline.sensors import FOCAL_SCALE, JOINED, NOISE_SCALE, degrade
 from pipeline.sensors import check as check_sensor
 
 ON_HAND_M = 0.10
@@ -109,7 +109,8 @@ def run_episode(seed: int, index: int, frames: int, config_json: dict[str, Any],
 
     cv2.setNumThreads(1)
     config = validate_config(config_json)
-    ep = Episode(seed, index, resolution, config.source.fps, FOCAL_SCALE.get(sensor, 1.0), NOISE_SCALE.get(sensor, 1.0))
+    ep = Episode(seed, index, resolution, config.source.fps, FOCAL_SCALE.get(sensor, 1.0), NOISE_SCALE.get(sensor, 1.0),
+                 sensor in JOINED)
     rendered = [ep.render(i) for i in range(frames)]
     rng = np.random.default_rng([seed, index, 7])
     rec = Recording.from_frames([degrade(f, sensor, rng) for f, _ in rendered])

@@ -26,7 +26,8 @@ the labelled surface nearest it, as the suite scores a wrong position):
   as ``face.head.min_width_m`` and not flat);
 - whether it was followed, whether a healthy skeleton was there, its size.
 
-``--sensor clean`` renders the episodes without sensor noise (``sensors.NOISE_SCALE``).
+``--sensor clean`` renders the episodes without sensor noise (``sensors.NOISE_SCALE``), ``--sensor
+joined`` with forearms joined to the hands (``sensors.JOINED``).
 
 Prints, per label, the percentiles of each measure and the share beyond each rule's limit (below
 it for a size or a share, above it for a colour distance): the evidence behind those constants
@@ -93,10 +94,11 @@ def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
 
     cv2.setNumThreads(1)
     cfg = load_config(ROOT / "config.yaml")
-    from pipeline.sensors import NOISE_SCALE
+    from pipeline.sensors import JOINED, NOISE_SCALE
     from pipeline.skin.hypotheses import depth_sigma_m, off_locus, principal
 
-    ep = Episode(seed, index, "vga", cfg.source.fps, noise_scale=NOISE_SCALE.get(sensor, 1.0))
+    ep = Episode(seed, index, "vga", cfg.source.fps, noise_scale=NOISE_SCALE.get(sensor, 1.0),
+                 joined_wrist=sensor in JOINED)
     rendered = [ep.render(i) for i in range(frames)]
     rec = Recording.from_frames([f for f, _ in rendered])
     cfg = apply_patch(cfg, {"robot": {"position_m": list(ep.robot_c)}})
@@ -197,7 +199,8 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=60)
     ap.add_argument("--frames", type=int, default=90)
     ap.add_argument("--out", type=Path)
-    ap.add_argument("--sensor", default="as_rendered", help="as_rendered or clean (no sensor noise)")
+    ap.add_argument("--sensor", default="as_rendered",
+                    help="as_rendered, clean (no sensor noise) or joined (wrists joined)")
     a = ap.parse_args()
     with Pool(2) as pool:
         parts = pool.map(episode_rows, [(a.seed, i, a.frames, a.sensor) for i in range(a.episodes)], chunksize=1)

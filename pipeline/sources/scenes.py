@@ -98,6 +98,10 @@ class Person:
     palm_roll_rad: float = 0.0
     folds: float = 0.0  # depth of the shading folds in the clothes (0: none)
     bald: bool = False
+    # The forearm joined to the hand, as a mesh renders a wrist: the forearm's ellipsoid reaches into the
+    # hand instead of ending at the wrist, where the two ellipsoids' tapered ends leave a waist with
+    # background between (the suite's ``--sensor joined``: a rule that needs that gap fails there).
+    joined_wrist: bool = False
     labelled: bool = False  # tag every body part as body:<idx> (the random suite scores what was hit)
 
     @staticmethod
@@ -131,12 +135,18 @@ def folds_texture(depth: float, phase: float = 0.0) -> Texture:
     return texture
 
 
+# With ``Person.joined_wrist`` the forearm runs on to this far short of the hand centre: its tapered end
+# lies inside the hand (a fist's half-length along the forearm is 5 cm, an open palm's 5.2 cm) and the
+# wrist is about 3 cm thick, not a waist.
+JOINED_WRIST_M = 0.025
+
+
 def _arm_prims(p: Person, sh: np.ndarray, el: np.ndarray, ha: np.ndarray, idx: int, side: str,
                body: str) -> list[Prim]:
     """Upper arm, forearm (sleeved, or bare skin below the sleeve) and the hand."""
     s = p.scale
     fore = (ha - el) / np.linalg.norm(ha - el)
-    wrist = ha - 0.065 * s * fore
+    wrist = ha - (JOINED_WRIST_M if p.joined_wrist else 0.065) * s * fore
     sleeve = p.shirt_rgb if p.sleeve_rgb is None else p.sleeve_rgb
     tex = folds_texture(p.folds, 1.7 if side == "left" else 0.4) if p.folds > 0 else None
     if p.sleeves == "short":

@@ -65,7 +65,7 @@ def test_an_unknown_sensor_is_refused_before_any_work() -> None:
     with pytest.raises(ValueError, match=r"unknown sensor 'kinect2'.*as_rendered"):
         run_suite(1, 0, 3, Config(), sensor="kinect2")
     assert set(SENSORS) == {"as_rendered", "upscaled", "depth_noise", "depth_holes", "colour_noise", "wide", "clean",
-                            "shadows"}
+                            "joined", "shadows"}
 
 
 @pytest.mark.parametrize("sensor", ["upscaled", "wide"])
@@ -146,3 +146,58 @@ def test_a_clean_sensor_renders_the_same_scene_without_noise() -> None:
     noisy = f.depth_mm[40, 100:540].astype(np.float64)
     assert np.median(np.abs(np.diff(row, 2))) < 0.5 * np.median(np.abs(np.diff(noisy, 2)))
     assert degrade(c, "clean", np.random.default_rng(0)) is c
+
+
+def _inside(prim, p: np.ndarray) -> bool:  # type: ignore[no-untyped-def]
+    local = prim.rot.T @ (p - prim.centre) / prim.semi
+    return float(local @ local) <= 1.0
+
+
+@pytest.mark.parametrize("sleeves", ["long", "short", "rolled"])
+def test_joined_wrists_run_the_forearm_into_the_hand(sleeves: str) -> None:
+    import dataclasses
+
+    from pipeline.sources.scenes import _arm_prims
+
+    p = dataclasses.replace(Episode(1, 2).primary.person, sleeves=sleeves, hand="fist")
+    sh, el, ha = np.array([0.2, 1.4, 0.0]), np.array([0.25, 1.1, -0.1]), np.array([0.3, 1.0, -0.35])
+    fore = (ha - el) / np.linalg.norm(ha - el)
+    for joined in (False, True):
+        prims = _arm_prims(dataclasses.replace(p, joined_wrist=joined), sh, el, ha, 0, "left", "")
+        forearm, hand = prims[-2], prims[-1]
+        assert hand.tag == "hand:0:left" and not forearm.tag.startswith("hand")
+        # Half-way between where the hand ellipsoid ends and its centre, on the forearm's axis, the
+        # wrist: inside both with joined wrists; with the suite's ellipsoids, inside the hand only
+        # (the forearm's tapered end stops short of it: a waist with background beside it).
+        wrist = ha - 0.5 * hand.semi[2] * fore
+        assert _inside(hand, wrist)
+        assert _inside(forearm, wrist) == joined
+        # Where the hand ellipsoid ends, the joined forearm is a wrist, not a point: 2 cm or more thick.
+        end = ha - hand.semi[2] * fore
+        side = np.cross(fore, [0.0, 0.0, 1.0])
+        side /= np.linalg.norm(side)
+        assert _inside(forearm, end + 0.01 * side) == joined
+
+
+def test_joined_wrists_render_the_same_scene_otherwise() -> None:
+    a, b = Episode(1, 2), Episode(1, 2, joined_wrist=True)
+    assert a.conditions == b.conditions and a.robot_c == b.robot_c
+    f, t = a.render(40)
+    j, tj = b.render(40)
+    assert np.allclose(tj.hands, t.hands, equal_nan=True)
+    assert np.array_equal(j.skeleton_m, f.skeleton_m, equal_nan=True)
+    # What changes is the forearms (a longer ellipsoid is a little fuller along its length), within a
+    # forearm's length of a hand's projection; the light's shading elsewhere may move by a few grey
+    # levels (the arm's shadow).
+    changed = (np.abs(j.rgb.astype(np.int16) - f.rgb).max(axis=2) > 8) | (
+        np.abs(j.depth_mm.astype(np.int32) - f.depth_mm) > 10)
+    assert changed.sum() > 50
+    K = f.K
+    vs, us = np.nonzero(changed)
+    hands = t.hands[np.isfinite(t.hands).all(axis=1)]
+    near = np.zeros(vs.size, dtype=bool)
+    for h in hands:
+        u, v = K[0, 0] * h[0] / h[2] + K[0, 2], K[1, 1] * h[1] / h[2] + K[1, 2]
+        near |= np.hypot(us - u, vs - v) < K[0, 0] * 0.35 / h[2]
+    assert near.mean() > 0.95
+    assert degrade(j, "joined", np.random.default_rng(0)) is j
