@@ -20,9 +20,10 @@ SENSORS = {
             "a RealSense-class camera's), rendered so",
     "clean": "a noise-free sensor, as another renderer would give: no depth or colour noise (depth in whole "
              "millimetres, colour in 8 bits as before), the scene the same",
-    "joined": "another body model, as a mesh renderer would give: every forearm joined to its hand at a "
-              "wrist about 3 cm thick (the suite's ellipsoids taper to a waist there, with background between), "
-              "the scene otherwise the same",
+    "joined": "another body model, as a mesh renderer would give: the arms' parts joined, the forearm running "
+              "on into the hand (a wrist about 3 cm thick) and each segment into the next at the elbow (about "
+              "7 cm thick), where the suite's ellipsoids taper to waists with background between; the scene "
+              "otherwise the same",
     "shadows": "structured-light shadows: no depth where the projector, 7.5 cm to the camera's right, is "
                "hidden by a nearer surface (a band left of every nearer edge, as wide as the disparity step)",
 }
@@ -30,7 +31,7 @@ SENSORS = {
 FOCAL_SCALE = {"wide": 0.75}
 # ... and with the sensor's noise times this.
 NOISE_SCALE = {"clean": 0.0}
-# ... and with this body model (``Episode(joined_wrist=True)``).
+# ... and with this body model (``Episode(joined_limbs=True)``).
 JOINED = frozenset({"joined"})
 PROJECTOR_BASELINE_M = 0.075  # a Kinect-class projector-to-camera baseline
 MAX_SHADOW_PX = 96  # wider than any step of disparity between 0.4 m and infinity at VGA

@@ -98,7 +98,7 @@ def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
     from pipeline.skin.hypotheses import depth_sigma_m, off_locus, principal
 
     ep = Episode(seed, index, "vga", cfg.source.fps, noise_scale=NOISE_SCALE.get(sensor, 1.0),
-                 joined_wrist=sensor in JOINED)
+                 joined_limbs=sensor in JOINED)
     rendered = [ep.render(i) for i in range(frames)]
     rec = Recording.from_frames([f for f, _ in rendered])
     cfg = apply_patch(cfg, {"robot": {"position_m": list(ep.robot_c)}})

@@ -259,12 +259,13 @@ class Episode:
     """
 
     def __init__(self, seed: int, index: int, resolution: str = "vga", fps: float = 30.0,
-                 focal_scale: float = 1.0, noise_scale: float = 1.0, joined_wrist: bool = False):
+                 focal_scale: float = 1.0, noise_scale: float = 1.0, joined_limbs: bool = False):
         """``focal_scale``: the camera's focal length times this (``render.Renderer``): the same scene,
         drawn (framed, objects cut by the border) for the default lens, seen through another.
         ``noise_scale``: the sensor's depth and colour noise times this (0: a noise-free sensor, as
-        another renderer would give), the scene the same. ``joined_wrist``: every forearm joined to its
-        hand as a mesh renders a wrist (``scenes.Person.joined_wrist``), the scene otherwise the same."""
+        another renderer would give), the scene the same. ``joined_limbs``: the arms' parts joined as a
+        mesh renders them, at the wrist and the elbow (``scenes.Person.joined_limbs``), the scene
+        otherwise the same."""
         self.seed, self.index, self.fps = seed, index, fps
         rng = np.random.default_rng([seed, index, 1201])
         self.rng = rng
@@ -318,9 +319,9 @@ class Episode:
         self.conditions["objects"] = str(len(self.things))
         self.conditions["object"] = ",".join(sorted({t.kind for t in self.things})) or "none"
         self.conditions["placement"] = ",".join(sorted({t.placement for t in self.things})) or "none"
-        if joined_wrist:  # drawn as before (the same random draws), rendered with joined wrists
+        if joined_limbs:  # drawn as before (the same random draws), rendered with joined limbs
             for b in (self.primary, *self.others):
-                b.person = dataclasses.replace(b.person, joined_wrist=True)
+                b.person = dataclasses.replace(b.person, joined_limbs=True)
         if focal_scale != 1.0:  # drawn for the default lens above; rendered through this one
             self.renderer = Renderer(resolution, seed * 1009 + index, room, focal_scale=focal_scale)
             self.K = self.renderer.K

@@ -98,10 +98,10 @@ class Person:
     palm_roll_rad: float = 0.0
     folds: float = 0.0  # depth of the shading folds in the clothes (0: none)
     bald: bool = False
-    # The forearm joined to the hand, as a mesh renders a wrist: the forearm's ellipsoid reaches into the
-    # hand instead of ending at the wrist, where the two ellipsoids' tapered ends leave a waist with
-    # background between (the suite's ``--sensor joined``: a rule that needs that gap fails there).
-    joined_wrist: bool = False
+    # The arm's parts joined as a mesh renders a limb: the forearm runs on into the hand, and each
+    # segment into the next at the elbow (and the sleeve's cut or cuff), where the suite's ellipsoids
+    # taper to a waist with background between (the suite's ``--sensor joined``).
+    joined_limbs: bool = False
     labelled: bool = False  # tag every body part as body:<idx> (the random suite scores what was hit)
 
     @staticmethod
@@ -135,10 +135,13 @@ def folds_texture(depth: float, phase: float = 0.0) -> Texture:
     return texture
 
 
-# With ``Person.joined_wrist`` the forearm runs on to this far short of the hand centre: its tapered end
-# lies inside the hand (a fist's half-length along the forearm is 5 cm, an open palm's 5.2 cm) and the
-# wrist is about 3 cm thick, not a waist.
+# With ``Person.joined_limbs`` the forearm runs on to JOINED_WRIST_M short of the hand centre (its
+# tapered end inside the hand: a fist's half-length along the forearm is 5 cm, an open palm's 5.2 cm),
+# a wrist about 3 cm thick instead of a waist; and every arm segment runs on JOINED_OVERLAP_M past the
+# joint it shares with the next (the elbow, the sleeve's cut or cuff), an elbow about 7 cm thick
+# instead of 3.
 JOINED_WRIST_M = 0.025
+JOINED_OVERLAP_M = 0.04
 
 
 def _arm_prims(p: Person, sh: np.ndarray, el: np.ndarray, ha: np.ndarray, idx: int, side: str,
@@ -146,19 +149,26 @@ def _arm_prims(p: Person, sh: np.ndarray, el: np.ndarray, ha: np.ndarray, idx: i
     """Upper arm, forearm (sleeved, or bare skin below the sleeve) and the hand."""
     s = p.scale
     fore = (ha - el) / np.linalg.norm(ha - el)
-    wrist = ha - (JOINED_WRIST_M if p.joined_wrist else 0.065) * s * fore
+    wrist = ha - (JOINED_WRIST_M if p.joined_limbs else 0.065) * s * fore
     sleeve = p.shirt_rgb if p.sleeve_rgb is None else p.sleeve_rgb
     tex = folds_texture(p.folds, 1.7 if side == "left" else 0.4) if p.folds > 0 else None
+    over = JOINED_OVERLAP_M * s if p.joined_limbs else 0.0
+
+    def segment(a: np.ndarray, b: np.ndarray, radius: float, colour: np.ndarray) -> Prim:
+        """A limb segment, run on past the joints it shares (not past the shoulder or the wrist)."""
+        d = (b - a) / np.linalg.norm(b - a)
+        return limb(a if a is sh else a - over * d, b if b is wrist else b + over * d, radius, colour, body)
+
     if p.sleeves == "short":
         cut = sh + 0.45 * (el - sh)
-        prims = [limb(sh, cut, 0.052 * s, sleeve, body), limb(cut, el, 0.042 * s, p.skin_rgb, body),
-                 limb(el, wrist, 0.036 * s, p.skin_rgb, body)]
+        prims = [segment(sh, cut, 0.052 * s, sleeve), segment(cut, el, 0.042 * s, p.skin_rgb),
+                 segment(el, wrist, 0.036 * s, p.skin_rgb)]
     elif p.sleeves == "rolled":
         cuff = el + 0.3 * (wrist - el)
-        prims = [limb(sh, el, 0.05 * s, sleeve, body), limb(el, cuff, 0.045 * s, sleeve, body),
-                 limb(cuff, wrist, 0.036 * s, p.skin_rgb, body)]
+        prims = [segment(sh, el, 0.05 * s, sleeve), segment(el, cuff, 0.045 * s, sleeve),
+                 segment(cuff, wrist, 0.036 * s, p.skin_rgb)]
     else:
-        prims = [limb(sh, el, 0.05 * s, sleeve, body), limb(el, wrist, 0.042 * s, sleeve, body)]
+        prims = [segment(sh, el, 0.05 * s, sleeve), segment(el, wrist, 0.042 * s, sleeve)]
     if tex is not None:
         prims = [dataclasses.replace(q, texture=tex) if q.colour is sleeve else q for q in prims]
     tag = f"hand:{idx}:{side}"

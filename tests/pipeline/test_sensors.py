@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -154,7 +156,7 @@ def _inside(prim, p: np.ndarray) -> bool:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.parametrize("sleeves", ["long", "short", "rolled"])
-def test_joined_wrists_run_the_forearm_into_the_hand(sleeves: str) -> None:
+def test_joined_limbs_run_the_forearm_into_the_hand(sleeves: str) -> None:
     import dataclasses
 
     from pipeline.sources.scenes import _arm_prims
@@ -163,7 +165,7 @@ def test_joined_wrists_run_the_forearm_into_the_hand(sleeves: str) -> None:
     sh, el, ha = np.array([0.2, 1.4, 0.0]), np.array([0.25, 1.1, -0.1]), np.array([0.3, 1.0, -0.35])
     fore = (ha - el) / np.linalg.norm(ha - el)
     for joined in (False, True):
-        prims = _arm_prims(dataclasses.replace(p, joined_wrist=joined), sh, el, ha, 0, "left", "")
+        prims = _arm_prims(dataclasses.replace(p, joined_limbs=joined), sh, el, ha, 0, "left", "")
         forearm, hand = prims[-2], prims[-1]
         assert hand.tag == "hand:0:left" and not forearm.tag.startswith("hand")
         # Half-way between where the hand ellipsoid ends and its centre, on the forearm's axis, the
@@ -177,27 +179,38 @@ def test_joined_wrists_run_the_forearm_into_the_hand(sleeves: str) -> None:
         side = np.cross(fore, [0.0, 0.0, 1.0])
         side /= np.linalg.norm(side)
         assert _inside(forearm, end + 0.01 * side) == joined
+        # The elbow, off the joint across the forearm: inside the arm when joined; beside the suite's
+        # two tapered ends when not (a waist 3-3.5 cm thick; with a rolled sleeve the roll is fat, 6.5 cm).
+        across = el + (0.04 if sleeves == "rolled" else 0.025) * side
+        assert any(_inside(q, across) for q in prims[:-1]) == joined
 
 
-def test_joined_wrists_render_the_same_scene_otherwise() -> None:
-    a, b = Episode(1, 2), Episode(1, 2, joined_wrist=True)
+def test_joined_limbs_render_the_same_scene_otherwise() -> None:
+    from pipeline.sources.scenes import J
+
+    a, b = Episode(1, 2), Episode(1, 2, joined_limbs=True)
     assert a.conditions == b.conditions and a.robot_c == b.robot_c
     f, t = a.render(40)
     j, tj = b.render(40)
     assert np.allclose(tj.hands, t.hands, equal_nan=True)
     assert np.array_equal(j.skeleton_m, f.skeleton_m, equal_nan=True)
-    # What changes is the forearms (a longer ellipsoid is a little fuller along its length), within a
-    # forearm's length of a hand's projection; the light's shading elsewhere may move by a few grey
-    # levels (the arm's shadow).
+    # What changes is the arms (the light's shading elsewhere may move by a few grey levels: the
+    # arm's shadow): within 6 cm, at their depth, of a shoulder-elbow-hand line on the image.
     changed = (np.abs(j.rgb.astype(np.int16) - f.rgb).max(axis=2) > 8) | (
         np.abs(j.depth_mm.astype(np.int32) - f.depth_mm) > 10)
     assert changed.sum() > 50
     K = f.K
+    jt = np.array([b.renderer.to_camera(x) for x in b.primary.skeleton(40 / b.fps, b.robot_w)])
+    uv = np.c_[K[0, 0] * jt[:, 0] / jt[:, 2] + K[0, 2], K[1, 1] * jt[:, 1] / jt[:, 2] + K[1, 2]]
     vs, us = np.nonzero(changed)
-    hands = t.hands[np.isfinite(t.hands).all(axis=1)]
+    q = np.c_[us, vs].astype(np.float64)
     near = np.zeros(vs.size, dtype=bool)
-    for h in hands:
-        u, v = K[0, 0] * h[0] / h[2] + K[0, 2], K[1, 1] * h[1] / h[2] + K[1, 2]
-        near |= np.hypot(us - u, vs - v) < K[0, 0] * 0.35 / h[2]
+    for side in ("left", "right"):
+        chain = [J[f"{side}_shoulder"], J[f"{side}_elbow"], J[f"{side}_hand"]]
+        for p0, p1 in itertools.pairwise(chain):
+            a0, a1 = uv[p0], uv[p1]
+            w = np.clip(((q - a0) @ (a1 - a0)) / float((a1 - a0) @ (a1 - a0)), 0, 1)
+            d = np.linalg.norm(q - (a0 + w[:, None] * (a1 - a0)), axis=1)
+            near |= d < K[0, 0] * 0.06 / jt[p0, 2]
     assert near.mean() > 0.95
     assert degrade(j, "joined", np.random.default_rng(0)) is j
