@@ -70,7 +70,7 @@ def test_an_unknown_sensor_is_refused_before_any_work() -> None:
                             "joined", "shadows"}
 
 
-@pytest.mark.parametrize("sensor", ["upscaled", "wide"])
+@pytest.mark.parametrize("sensor", ["upscaled", "wide", "joined"])
 def test_the_suite_reports_the_sensor_it_ran(sensor: str) -> None:
     from pipeline.config import Config
     from pipeline.suite import markdown, run_suite
@@ -78,6 +78,9 @@ def test_the_suite_reports_the_sensor_it_ran(sensor: str) -> None:
     result, scores = run_suite(1, 0, 4, Config(), jobs=1, sensor=sensor)
     assert result["sensor"] == sensor and result["frames"] == 4 and len(scores) == 1
     assert f"sensor {sensor}" in markdown(result).splitlines()[0]
+    if sensor == "joined":  # rendered so: the joined forearms cover some of the hands' pixels
+        _, plain = run_suite(1, 0, 4, Config(), jobs=1)
+        assert not np.array_equal(scores[0].hand_px, plain[0].hand_px)
 
 
 def test_shadows_fall_left_of_a_nearer_surface_as_wide_as_the_disparity_step() -> None:
