@@ -3,10 +3,11 @@ roslibjs pages, a ROS node behind a rosbridge client) consumes our output withou
 
 Operations: ``subscribe`` (with ``throttle_rate`` in ms and ``queue_length``), ``unsubscribe``,
 ``advertise``, ``unadvertise``, ``publish`` (relayed to this server's other rosbridge subscribers
-of an advertised topic), ``call_service`` for the rosapi services that clients use to discover a
-server (``/rosapi/topics``, ``topic_type``, ``topics_for_type``, ``topics_and_raw_types`` with full
-message definitions, ``services``, ``nodes``, ``get_time``; any other service gets a
-``service_response`` with ``result: false`` and the reason) and ``op: "status"`` errors.
+of an advertised topic), ``call_service`` for the rosapi services that clients call (``server.rosapi``:
+topics and their types, full message definitions and typedefs, services and their types, the node,
+the time, the ROS version, and the running configuration as read-only parameters; any other service,
+and ``set_param``/``delete_param``, get a ``service_response`` with ``result: false`` and the reason)
+and ``op: "status"`` errors.
 Topics: ``/hand_followed``, ``/object`` and the 15 joints as ``geometry_msgs/PointStamped``, and
 ``/tf`` as ``tf2_msgs/TFMessage``: ``robot.base_frame_id`` -> ``camera.frame_id`` and the frames
 ``hand_followed``, ``object`` and the joints (tf2 names, no leading slash) relative to the output
@@ -28,6 +29,19 @@ from typing import Any
 from fastapi import APIRouter, WebSocket
 
 from pipeline.publish import JOINT_TOPICS
+from server.rosapi import (
+    NODE,
+    READ_ONLY,
+    SERVICES,
+    full_text,
+    get_param,
+    known,
+    parameters,
+    search_param,
+    service_type,
+    type_name,
+)
+from server.rosapi import typedefs as message_typedefs
 from server.routes.stream import race
 from server.security import admit
 
@@ -88,48 +102,6 @@ def tf_message(frame: dict[str, dict[str, Any]], ros: int,
             "transform": {"translation": {"x": tx, "y": ty, "z": tz}, "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}},
         })
     return {"transforms": transforms}
-
-
-# Full message definitions, as rosapi's topics_and_raw_types gives them (ROS 1 gendeps --cat
-# layout: the type's own definition, then each dependency after a line of '=' and "MSG: <type>").
-_SEP = "\n" + "=" * 80 + "\n"
-_DEFS_1 = {
-    "std_msgs/Header": "uint32 seq\ntime stamp\nstring frame_id",
-    "geometry_msgs/Point": "float64 x\nfloat64 y\nfloat64 z",
-    "geometry_msgs/Vector3": "float64 x\nfloat64 y\nfloat64 z",
-    "geometry_msgs/Quaternion": "float64 x\nfloat64 y\nfloat64 z\nfloat64 w",
-    "geometry_msgs/Transform": "Vector3 translation\nQuaternion rotation",
-    "geometry_msgs/TransformStamped": "Header header\nstring child_frame_id\nTransform transform",
-    "geometry_msgs/PointStamped": "Header header\nPoint point",
-    "tf2_msgs/TFMessage": "geometry_msgs/TransformStamped[] transforms",
-}
-_DEPS = {
-    "geometry_msgs/PointStamped": ("std_msgs/Header", "geometry_msgs/Point"),
-    "tf2_msgs/TFMessage": ("geometry_msgs/TransformStamped", "std_msgs/Header", "geometry_msgs/Transform",
-                           "geometry_msgs/Vector3", "geometry_msgs/Quaternion"),
-}
-
-
-def type_name(kind: str, ros: int) -> str:
-    """``geometry_msgs/PointStamped`` (ROS 1) or ``geometry_msgs/msg/PointStamped`` (ROS 2)."""
-    pkg, _, name = kind.rpartition("/")
-    return f"{pkg}/msg/{name}" if ros == 2 else kind
-
-
-def full_text(kind: str, ros: int) -> str:
-    defs = dict(_DEFS_1)
-    if ros == 2:  # ROS 2's Header has no seq and its stamp is builtin_interfaces/Time
-        defs["std_msgs/Header"] = "builtin_interfaces/Time stamp\nstring frame_id"
-        defs["builtin_interfaces/Time"] = "int32 sec\nuint32 nanosec"
-    deps = list(_DEPS.get(kind, ()))
-    if ros == 2 and "std_msgs/Header" in deps:
-        deps.append("builtin_interfaces/Time")
-    parts = [defs[kind]] + [f"MSG: {type_name(d, ros)}\n{defs[d]}" for d in deps]
-    return _SEP.join(parts)
-
-
-ROSAPI = ("/rosapi/topics", "/rosapi/topic_type", "/rosapi/topics_for_type", "/rosapi/topics_and_raw_types",
-          "/rosapi/services", "/rosapi/nodes", "/rosapi/get_time")
 
 
 @dataclass
@@ -271,32 +243,73 @@ class Session:
             return
         topics = self._topics()
 
-        def known(kind: str) -> str:  # our types in this ROS version's spelling
-            return type_name(kind, ros) if kind in _DEFS_1 else kind
+        def spelt(kind: str) -> str:  # our types in this ROS version's spelling
+            return type_name(kind, ros) if known(kind) else kind
 
         def arg(name: str) -> Any:
             return args.get(name) if isinstance(args, dict) else (args[0] if args else None)
 
+        cfg = self.ws.app.state.graph.config
         if service == "/rosapi/topics":
-            await reply({"topics": list(topics), "types": [known(k) for k in topics.values()]})
+            await reply({"topics": list(topics), "types": [spelt(k) for k in topics.values()]})
         elif service == "/rosapi/topic_type":
             topic = arg("topic")
-            await reply({"type": known(topics[topic]) if topic in topics else ""})
+            await reply({"type": spelt(topics[topic]) if topic in topics else ""})
         elif service == "/rosapi/topics_for_type":
             kind = arg("type")
             await reply({"topics": [t for t, k in topics.items()
-                                    if kind in (k, known(k)) or kind in ALIASES.get(k, ())]})
+                                    if kind in (k, spelt(k)) or kind in ALIASES.get(k, ())]})
         elif service == "/rosapi/topics_and_raw_types":
-            await reply({"topics": list(topics), "types": [known(k) for k in topics.values()],
-                         "typedefs_full_text": [full_text(k, ros) if k in _DEFS_1 else "" for k in topics.values()]})
+            await reply({"topics": list(topics), "types": [spelt(k) for k in topics.values()],
+                         "typedefs_full_text": [full_text(k, ros) if known(k) else "" for k in topics.values()]})
         elif service == "/rosapi/services":
-            await reply({"services": list(ROSAPI)})
+            await reply({"services": list(SERVICES)})
+        elif service == "/rosapi/service_type":
+            await reply({"type": service_type(str(arg("service")), ros)})
+        elif service == "/rosapi/services_for_type":
+            await reply({"services": [s for s in SERVICES if service_type(s, ros) == arg("type")]})
+        elif service == "/rosapi/service_providers":
+            await reply({"providers": [NODE] if arg("service") in SERVICES else []})
+        elif service == "/rosapi/service_node":
+            await reply({"node": NODE if arg("service") in SERVICES else ""})
         elif service == "/rosapi/nodes":
-            await reply({"nodes": ["/handtrack"]})
+            await reply({"nodes": [NODE]})
+        elif service == "/rosapi/node_details":
+            ours = arg("node") == NODE
+            await reply({"subscribing": [], "publishing": list(TYPES) if ours else [],
+                         "services": list(SERVICES) if ours else []})
+        elif service == "/rosapi/publishers":
+            await reply({"publishers": [NODE] if arg("topic") in TYPES else []})
+        elif service == "/rosapi/subscribers":
+            await reply({"subscribers": []})
+        elif service == "/rosapi/action_servers":
+            await reply({"action_servers": []})
+        elif service == "/rosapi/message_details":
+            defs = message_typedefs(str(arg("type")), ros)
+            if defs is None:
+                await reply(f"message type {arg('type')} is not known here; known: "
+                            f"{', '.join(sorted({spelt(k) for k in TYPES.values()}))} and their parts", False)
+            else:
+                await reply({"typedefs": defs})
         elif service == "/rosapi/get_time":
             await reply({"time": stamp(time.time(), ros)})
+        elif service == "/rosapi/get_ros_version":
+            await reply({"version": ros, "distro": ""})  # no ROS distribution runs here
+        elif service == "/rosapi/get_param_names":
+            await reply({"names": list(parameters(cfg, ros))})
+        elif service == "/rosapi/get_param":
+            found, value = get_param(cfg, str(arg("name")), ros)
+            default = arg("default_value") if isinstance(args, dict) else None
+            # rosapi's answer: the value as JSON text; a missing one gives the default (as sent, or null).
+            await reply({"value": json.dumps(value) if found else (default if default else "null")})
+        elif service == "/rosapi/has_param":
+            await reply({"exists": get_param(cfg, str(arg("name")), ros)[0]})
+        elif service == "/rosapi/search_param":
+            await reply({"global_name": search_param(cfg, str(arg("name")))})
+        elif service in ("/rosapi/set_param", "/rosapi/delete_param"):
+            await reply(READ_ONLY, False)
         else:
-            await reply(f"service {service} is not served here; services: {', '.join(ROSAPI)}", False)
+            await reply(f"service {service} is not served here; services: {', '.join(SERVICES)}", False)
 
     async def _subscribe(self, msg: dict[str, Any], op_id: Any, topic: str) -> None:
         kind = msg.get("type")

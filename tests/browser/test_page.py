@@ -239,3 +239,32 @@ def test_roslibjs_discovers_topics_and_subscribes(server: ServerProcess, page: P
     assert got["types"][got["topics"].index("/hand_followed")] == "geometry_msgs/PointStamped"
     assert got["tfType"] == "tf2_msgs/TFMessage"
     assert set(got["point"]) == {"x", "y", "z"} and got["frame"] == "camera"
+
+
+def test_roslibjs_reads_typedefs_and_parameters(server: ServerProcess, page: Page) -> None:
+    """roslibjs 1.4's other rosapi calls in Chromium: getMessageDetails, its own decodeTypeDefs on the
+    answer (the typedefs are in the form it expects), getParams and a Param's value."""
+    assert ROSLIB.is_file(), "run scripts/setup.sh --test (fetches roslibjs)"
+    page.goto(server.base + "/")
+    page.add_script_tag(path=str(ROSLIB))
+    got = page.evaluate("""(url) => new Promise((resolve, reject) => {
+        const ros = new ROSLIB.Ros({url});
+        const timer = setTimeout(() => reject('timeout'), 10000);
+        ros.on('error', (e) => reject('connection error'));
+        ros.on('connection', () => {
+          ros.getMessageDetails('geometry_msgs/PointStamped', (defs) => {
+            const decoded = ros.decodeTypeDefs(defs);
+            ros.getParams((names) => {
+              new ROSLIB.Param({ros, name: '/handtrack/hand/gate_m'}).get((gate) => {
+                clearTimeout(timer); ros.close();
+                resolve({decoded, names, gate});
+              });
+            }, (e) => reject('params: ' + e));
+          }, (e) => reject('message_details: ' + e));
+        });
+    })""", server.ws_base + "/rosbridge")
+    # decodeTypeDefs turns the typedefs into the message's nested layout
+    assert set(got["decoded"]) == {"header", "point"}
+    assert set(got["decoded"]["point"]) == {"x", "y", "z"} and "frame_id" in got["decoded"]["header"]
+    assert "/handtrack/hand/gate_m" in got["names"]
+    assert got["gate"] == server.get("/api/config").json()["hand"]["gate_m"]

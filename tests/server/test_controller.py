@@ -220,6 +220,49 @@ def test_rosapi_discovery_with_roslibpy(fast_timeout_server: ServerProcess) -> N
         ros.close()
 
 
+def test_rosapi_details_and_parameters_with_roslibpy(fast_timeout_server: ServerProcess) -> None:
+    """What roslibpy's other rosapi calls get: typedefs, service and node details, and the running
+    configuration as read-only parameters (a change goes through PATCH /api/config)."""
+    import roslibpy
+
+    srv = fast_timeout_server
+    ros = roslibpy.Ros(host=f"ws://127.0.0.1:{srv.port}/rosbridge", port=None)
+    ros.run(timeout=10)
+    try:
+        details = ros.get_message_details("geometry_msgs/PointStamped")
+        types = [d["type"] for d in details["typedefs"]]
+        assert types[0] == "geometry_msgs/PointStamped" and {"std_msgs/Header", "geometry_msgs/Point"} <= set(types)
+        point = next(d for d in details["typedefs"] if d["type"] == "geometry_msgs/Point")
+        assert point["fieldnames"] == ["x", "y", "z"] and point["fieldarraylen"] == [-1, -1, -1]
+        with pytest.raises(Exception, match="not known here"):
+            ros.get_message_details("std_msgs/Strange")
+        assert ros.get_service_type("/rosapi/topics") == "rosapi/Topics"
+        assert ros.get_service_type("/no/such") == ""
+        assert "/rosapi/get_param" in ros.get_services_for_type("rosapi/GetParam")
+        node = ros.get_node_details("/handtrack")
+        assert "/hand_followed" in node["publishing"] and "/rosapi/message_details" in node["services"]
+        servers: list[Any] = []
+        done = threading.Event()
+        ros.get_action_servers(lambda r: (servers.append(r), done.set()))  # roslibpy has no blocking form
+        assert done.wait(5) and servers[0]["action_servers"] == []
+        names = ros.get_params()
+        assert "/handtrack/hand/gate_m" in names and "/handtrack/server/token" in names
+        gate = roslibpy.Param(ros, "/handtrack/hand/gate_m")
+        before = srv.get("/api/config").json()["hand"]["gate_m"]
+        assert gate.get(timeout=5) == before
+        assert roslibpy.Param(ros, "/handtrack/hand").get(timeout=5)["gate_m"] == before  # a namespace
+        assert roslibpy.Param(ros, "/handtrack/no/such").get(timeout=5) is None
+        with pytest.raises(Exception, match="read-only"):
+            gate.set(0.5, timeout=5)
+        assert srv.get("/api/config").json()["hand"]["gate_m"] == before  # refused: nothing changed
+        # ... and a change made the operators' way is what the parameter then says.
+        assert srv.patch("/api/config", {"hand": {"gate_m": before + 0.01}}).status_code == 200
+        assert gate.get(timeout=5) == pytest.approx(before + 0.01)
+        assert srv.patch("/api/config", {"hand": {"gate_m": before}}).status_code == 200
+    finally:
+        ros.close()
+
+
 def test_unknown_service_gets_a_service_response_not_silence(fast_timeout_server: ServerProcess) -> None:
     with connect(fast_timeout_server.ws_base + "/rosbridge", open_timeout=5) as ws:
         ws.send(json.dumps({"op": "call_service", "id": "c1", "service": "/rosapi/params", "args": {}}))
