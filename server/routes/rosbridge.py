@@ -314,10 +314,15 @@ class Session:
     async def _subscribe(self, msg: dict[str, Any], op_id: Any, topic: str) -> None:
         kind = msg.get("type")
         known = TYPES.get(topic) or self.hub.types.get(topic)
-        if known is None:
-            await self.error(f"subscribe: unknown topic {topic}; topics: {', '.join([*TYPES, *self.hub.types])}",
-                             op_id)
-            return
+        waiting = known is None
+        if waiting:
+            # As rosbridge does: with its type, a topic nobody advertises yet is subscribed to and
+            # waits for a client to advertise and publish it (the subscriber may simply come first).
+            if not (isinstance(kind, str) and "/" in kind):
+                await self.error(f"subscribe: unknown topic {topic} (give its 'type' to wait for a client to "
+                                 f"advertise it); topics: {', '.join([*TYPES, *self.hub.types])}", op_id)
+                return
+            known = kind
         if kind and known in ALIASES and kind not in ALIASES[known]:
             await self.error(f"subscribe: {topic} is {known}, not {kind}", op_id)
             return
@@ -336,6 +341,9 @@ class Session:
         sub.throttle_s = throttle_ms / 1000.0
         sub.queue = deque(sub.queue, maxlen=max(1, min(queue_length, cap)))
         self.subs[topic] = sub
+        if waiting:
+            await self.error(f"subscribe: {topic} is not published yet; waiting for a client to advertise it",
+                             op_id, "warning")
 
 
 class RosHub:

@@ -289,3 +289,13 @@ def test_rosbridge_errors_are_status_messages(fast_timeout_server: ServerProcess
             ws.send(json.dumps({"op": "publish", "topic": "/cmd", "msg": {"data": "hi"}}))
             out = json.loads(other.recv(timeout=5))
             assert out == {"op": "publish", "topic": "/cmd", "msg": {"data": "hi"}}
+        # ... also when the subscriber comes first: with its type it waits (told so) for the publisher
+        with connect(fast_timeout_server.ws_base + "/rosbridge", open_timeout=5) as early:
+            early.send(json.dumps({"op": "subscribe", "topic": "/later", "type": "std_msgs/String", "id": "s2"}))
+            told = json.loads(early.recv(timeout=5))
+            assert told["op"] == "status" and told["level"] == "warning" and "waiting" in told["msg"]
+            ws.send(json.dumps({"op": "advertise", "topic": "/later", "type": "std_msgs/String"}))
+            time.sleep(0.2)
+            ws.send(json.dumps({"op": "publish", "topic": "/later", "msg": {"data": "late"}}))
+            out = json.loads(early.recv(timeout=5))
+            assert out == {"op": "publish", "topic": "/later", "msg": {"data": "late"}}
