@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 from playwright.sync_api import Browser, Page, Route, expect, sync_playwright
@@ -212,29 +213,35 @@ def test_api_pages_render_with_the_network_blocked(server: ServerProcess, browse
 ROSLIB = Path(__file__).resolve().parents[2] / ".cache" / "roslib" / "roslib-1.4.1.min.js"
 
 
-def test_roslibjs_discovers_topics_and_subscribes(server: ServerProcess, page: Page) -> None:
-    """roslibjs 1.4 (npm roslib, fetched by scripts/setup.sh --test) in Chromium: getTopics (the
-    /rosapi/topics service), getTopicType, and a /hand_followed subscription."""
+def roslibjs(server: ServerProcess, page: Page, body: str) -> Any:
+    """Run ``body`` (JavaScript with ``ros`` connected, ``done(value)`` and ``fail(why)``) with
+    roslibjs 1.4 (npm roslib, fetched by scripts/setup.sh --test) on the status page's origin."""
     assert ROSLIB.is_file(), "run scripts/setup.sh --test (fetches roslibjs)"
     page.goto(server.base + "/")
     page.add_script_tag(path=str(ROSLIB))
-    got = page.evaluate("""(url) => new Promise((resolve, reject) => {
+    return page.evaluate("""([url, body]) => new Promise((resolve, reject) => {
         const ros = new ROSLIB.Ros({url});
         const timer = setTimeout(() => reject('timeout'), 10000);
-        ros.on('error', (e) => reject('connection error'));
-        ros.on('connection', () => {
-          ros.getTopics((res) => {
-            ros.getTopicType('/tf', (tfType) => {
-              const hand = new ROSLIB.Topic({ros, name: '/hand_followed',
-                                             messageType: 'geometry_msgs/PointStamped'});
-              hand.subscribe((m) => {
-                hand.unsubscribe(); clearTimeout(timer); ros.close();
-                resolve({topics: res.topics, types: res.types, tfType, point: m.point, frame: m.header.frame_id});
-              });
-            }, (e) => reject('topic_type: ' + e));
-          }, (e) => reject('topics: ' + e));
-        });
-    })""", server.ws_base + "/rosbridge")
+        const done = (v) => { clearTimeout(timer); ros.close(); resolve(v); };
+        const fail = (why) => { clearTimeout(timer); reject(why); };
+        ros.on('error', (e) => fail('connection error'));
+        ros.on('connection', () => new Function('ros', 'done', 'fail', body)(ros, done, fail));
+    })""", [server.ws_base + "/rosbridge", body])
+
+
+def test_roslibjs_discovers_topics_and_subscribes(server: ServerProcess, page: Page) -> None:
+    """roslibjs in Chromium: getTopics (the /rosapi/topics service), getTopicType, and a
+    /hand_followed subscription."""
+    got = roslibjs(server, page, """
+        ros.getTopics((res) => {
+          ros.getTopicType('/tf', (tfType) => {
+            const hand = new ROSLIB.Topic({ros, name: '/hand_followed', messageType: 'geometry_msgs/PointStamped'});
+            hand.subscribe((m) => {
+              hand.unsubscribe();
+              done({topics: res.topics, types: res.types, tfType, point: m.point, frame: m.header.frame_id});
+            });
+          }, (e) => fail('topic_type: ' + e));
+        }, (e) => fail('topics: ' + e));""")
     assert {"/hand_followed", "/object", "/tf"} <= set(got["topics"])
     assert got["types"][got["topics"].index("/hand_followed")] == "geometry_msgs/PointStamped"
     assert got["tfType"] == "tf2_msgs/TFMessage"
@@ -242,27 +249,15 @@ def test_roslibjs_discovers_topics_and_subscribes(server: ServerProcess, page: P
 
 
 def test_roslibjs_reads_typedefs_and_parameters(server: ServerProcess, page: Page) -> None:
-    """roslibjs 1.4's other rosapi calls in Chromium: getMessageDetails, its own decodeTypeDefs on the
+    """roslibjs's other rosapi calls in Chromium: getMessageDetails, its own decodeTypeDefs on the
     answer (the typedefs are in the form it expects), getParams and a Param's value."""
-    assert ROSLIB.is_file(), "run scripts/setup.sh --test (fetches roslibjs)"
-    page.goto(server.base + "/")
-    page.add_script_tag(path=str(ROSLIB))
-    got = page.evaluate("""(url) => new Promise((resolve, reject) => {
-        const ros = new ROSLIB.Ros({url});
-        const timer = setTimeout(() => reject('timeout'), 10000);
-        ros.on('error', (e) => reject('connection error'));
-        ros.on('connection', () => {
-          ros.getMessageDetails('geometry_msgs/PointStamped', (defs) => {
-            const decoded = ros.decodeTypeDefs(defs);
-            ros.getParams((names) => {
-              new ROSLIB.Param({ros, name: '/handtrack/hand/gate_m'}).get((gate) => {
-                clearTimeout(timer); ros.close();
-                resolve({decoded, names, gate});
-              });
-            }, (e) => reject('params: ' + e));
-          }, (e) => reject('message_details: ' + e));
-        });
-    })""", server.ws_base + "/rosbridge")
+    got = roslibjs(server, page, """
+        ros.getMessageDetails('geometry_msgs/PointStamped', (defs) => {
+          const decoded = ros.decodeTypeDefs(defs);
+          ros.getParams((names) => {
+            new ROSLIB.Param({ros, name: '/handtrack/hand/gate_m'}).get((gate) => done({decoded, names, gate}));
+          }, (e) => fail('params: ' + e));
+        }, (e) => fail('message_details: ' + e));""")
     # decodeTypeDefs turns the typedefs into the message's nested layout
     assert set(got["decoded"]) == {"header", "point"}
     assert set(got["decoded"]["point"]) == {"x", "y", "z"} and "frame_id" in got["decoded"]["header"]
