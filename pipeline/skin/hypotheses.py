@@ -21,6 +21,9 @@ A skin region (a Euclidean cluster of skin points) is not yet a hand:
   behind a box); a region's own nearer part (the rim of a tilted palm) hides nothing of it;
 - one wider than a palm that one or two planes hold (``is_box``: a box seen at its corner, thick
   as a whole) is flat too, where the sensor's noise is small enough to see a fist's curvature;
+- a tip of a longer region that lies on the faces of the box or sheet the region is (``box_faces``:
+  planes at right angles, each wider than a palm every way) is a corner of it, flat too, however
+  narrow the tip (a hand touching the box is in the region; a fist on it stands off its faces);
 - a candidate whose outline is mostly a non-skin surface at its depth or a nearer one
   (``GoesOn.embedded``: a shirt's shade fold, a face between hair and neck, a palm laid flat on the
   chest) is marked: the identity step lets it go on being the followed hand (within the bare gate)
@@ -347,6 +350,27 @@ def box_planes(p: np.ndarray, z_m: float, most: int = 2, square: bool = False,
         if plane is not None:
             planes.append(plane)
     return planes if held >= share * q.shape[0] else None
+
+
+CORNER_DETAIL = "on the faces of the box or sheet its region is: a corner of it"
+
+
+def box_faces(p: np.ndarray, whole: Hypothesis, noise: float = 1.0) -> list[Plane]:
+    """The faces of the box (or sheet) a region longer than a hand is, if it is one: planes at right
+    angles that hold at least half of it (``BOX_REGION_SHARE``; a hand or an arm touching the box is
+    in the same region), keeping only faces wider than a palm every way (``FLAT_MIN_WIDTH_M``), and
+    at least two of them, or one where the region is flat as a whole (a sheet). A person's limbs
+    and body joined in one skin-coloured region can be held by planes at right angles too, but
+    strips of them (a forearm, a hand), not faces a palm wide both ways. Empty: not a box."""
+    if whole.size[1] < FLAT_MIN_WIDTH_M:
+        return []
+    planes = box_planes(p, whole.surface_z, BOX_FACES, square=True, share=BOX_REGION_SHARE, noise=noise)
+    if planes is None:
+        return []
+    q = p.astype(np.float64)
+    tol = _box_tol(whole.surface_z, noise)
+    faces = [pl for pl in planes if (on := _on(q, pl, tol)).sum() >= 3 and principal(q[on])[0][1] >= FLAT_MIN_WIDTH_M]
+    return faces if len(faces) >= 2 or (len(faces) == 1 and whole.reason == "flat") else []
 
 
 def is_box(p: np.ndarray, z_m: float, noise: float = 1.0) -> bool:
@@ -849,6 +873,14 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
             sel = np.flatnonzero(np.isin(vop, voxels))
             return float(g.beyond(sel, image_direction(at, outward)).mean()) if sel.size else 0.0
 
+        box: list[list[Plane]] = []  # the faces of the box the region is (none: not one), found when first asked
+
+        def on_box(sel: np.ndarray, idx: np.ndarray = idx, whole: Hypothesis = whole,
+                   box: list[list[Plane]] = box) -> bool:
+            if not box:
+                box.append(box_faces(pts[idx], whole, noise))
+            return bool(box[0]) and on_planes(pts[sel], box[0], whole.surface_z, noise) >= PLANES_SHARE
+
         found = False
         for tip in extremities(cl, k, tip_goes_on, cfg):
             if tip.continues > CONTINUES_MAX:
@@ -870,6 +902,11 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
             if hyp.reason is None and tip.width_behind_m > cfg.limb_width_m:
                 # The edge of a surface, not the end of a limb.
                 hyp.reason, hyp.detail = "too big", f"{100 * tip.width_behind_m:.0f} cm wide behind its tip"
+            elif hyp.reason is None and on_box(sel):
+                # A corner of a box or a sheet: a tip narrower than a palm (so not judged flat on its
+                # own) that lies on the region's faces. A fist on the box stands off them; an open
+                # hand laid flat on one does not, and is lost with it (as in skeleton_splits).
+                hyp.reason, hyp.detail = "flat", CORNER_DETAIL
             out.append(hyp)
             found = True
         if not found:

@@ -728,3 +728,40 @@ def test_a_candidate_as_wide_as_a_face_and_not_flat_is_weaker_evidence() -> None
     fist = Hypothesis(np.arange(10), np.array([0.0, 0.0, 1.5]), 1.5, np.array([0.1, 0.08, 0.05]), 0.012, 0.02,
                       (0, 0, 10, 10), False, False, 0)
     assert not fist.embedded and fist.detail is None
+
+
+def test_the_corner_of_a_box_is_no_hand_and_a_fist_reaching_from_a_board_still_is() -> None:
+    """A wedge-shaped board (a 40 cm triangle) standing on a 29 x 30 cm face at right angles to it:
+    its apex is palm-sized, narrow behind and too narrow to be judged flat on its own, but it lies
+    on the faces of a box, both wider than a palm every way: a corner, not a hand. A forearm and
+    fist reaching out from a board at its depth, all one region: one face only, and the fist stands
+    off it: kept."""
+    rng = np.random.default_rng(3)
+    n = 6000
+    x, y = rng.uniform(0.0, 0.4, n), rng.uniform(-0.146, 0.146, n)
+    keep = np.abs(y) <= (0.4 - x) * np.tan(np.radians(20.0))
+    wedge = np.stack([x[keep], y[keep], np.full(int(keep.sum()), 1.5)], axis=1)
+    face = np.stack([np.zeros(n), rng.uniform(-0.146, 0.146, n), rng.uniform(1.5, 1.8, n)], axis=1)
+    box = np.concatenate([wedge, face])
+    box[:, 2] += rng.normal(0, 0.002, len(box))
+    box = box.astype(np.float32)
+    u = (525 * box[:, 0] / box[:, 2] + 320).astype(np.int64)
+    v = (525 * box[:, 1] / box[:, 2] + 240).astype(np.int64)
+    cl = euclidean_clusters(box, 0.015, 0.03, 30, 100_000)
+    assert cl.count == 1
+    hyps = hypotheses(box, u, v, cl, lambda i: np.zeros(i.size, bool), (480, 640), CFG, 0.0)
+    apex = [h for h in hyps if h.extremity and h.position[0] > 0.25]
+    assert apex and all(h.reason == "flat" and "corner" in str(h.detail) for h in apex), \
+        [(h.reason, h.detail, np.round(h.position, 2)) for h in hyps]
+    assert not [h for h in hyps if h.reason is None]
+    pts, _, _, _ = _arm_and_hand(continues_at_shoulder=False)
+    board = np.stack([rng.uniform(-0.3, 0.0, 6000), rng.uniform(-0.15, 0.15, 6000),
+                      1.5 + rng.normal(0, 0.002, 6000)], axis=1).astype(np.float32)
+    pts = np.concatenate([board, pts])
+    u = (525 * pts[:, 0] / pts[:, 2] + 320).astype(np.int64)
+    v = (525 * pts[:, 1] / pts[:, 2] + 240).astype(np.int64)
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    assert cl.count == 1
+    hyps = hypotheses(pts, u, v, cl, lambda i: np.zeros(i.size, bool), (480, 640), CFG, 0.0)
+    fists = [h for h in hyps if h.reason is None and h.position[0] > 0.3]
+    assert fists and abs(fists[0].position[0] - 0.37) < 0.06, [(h.reason, h.detail, h.position) for h in hyps]
