@@ -27,7 +27,7 @@ the labelled surface nearest it, as the suite scores a wrong position):
 - whether it was followed, whether a healthy skeleton was there, its size.
 
 ``--sensor clean`` renders the episodes without sensor noise (``sensors.NOISE_SCALE``), ``--sensor
-joined`` with forearms joined to the hands (``sensors.JOINED``).
+joined`` with the arms' parts joined at the wrist and the elbow (``sensors.JOINED``).
 
 Prints, per label, the percentiles of each measure and the share beyond each rule's limit (below
 it for a size or a share, above it for a colour distance): the evidence behind those constants
@@ -200,7 +200,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=90)
     ap.add_argument("--out", type=Path)
     ap.add_argument("--sensor", default="as_rendered",
-                    help="as_rendered, clean (no sensor noise) or joined (wrists joined)")
+                    help="as_rendered, clean (no sensor noise) or joined (the arms joined at wrist and elbow)")
     a = ap.parse_args()
     with Pool(2) as pool:
         parts = pool.map(episode_rows, [(a.seed, i, a.frames, a.sensor) for i in range(a.episodes)], chunksize=1)

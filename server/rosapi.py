@@ -94,7 +94,7 @@ def full_text(kind: str, ros: int) -> str:
     return _SEP.join(parts)
 
 
-def _resolve(field_type: str, owner: str, ros: int) -> str:
+def _resolve(field_type: str, owner: str) -> str:
     """A field's type in full: ``Header`` -> ``std_msgs/Header``, ``Point`` in geometry_msgs ->
     ``geometry_msgs/Point``; ROS 1's ``time`` stays (ROS 2 has no such field here)."""
     if field_type in _PRIMITIVES or field_type == "time" or "/" in field_type:
@@ -104,25 +104,29 @@ def _resolve(field_type: str, owner: str, ros: int) -> str:
     return f"{owner.split('/')[0]}/{field_type}"
 
 
-def _typedef(kind: str, ros: int) -> dict[str, Any]:
-    defs = _DEFS_2 if ros == 2 else _DEFS_1
-    names, types, lens, examples = [], [], [], []
-    for line in defs[kind].splitlines():
+def _fields(kind: str, ros: int) -> list[tuple[str, str, int]]:
+    """(name, full type, rosapi array length: -1 not an array, 0 a variable one) of each field."""
+    out = []
+    for line in (_DEFS_2 if ros == 2 else _DEFS_1)[kind].splitlines():
         ftype, fname = line.split()
-        arraylen = -1
-        if ftype.endswith("[]"):
-            ftype, arraylen = ftype[:-2], 0
-        ftype = _resolve(ftype, kind, ros)
-        names.append(fname)
-        lens.append(arraylen)
-        types.append(_IDL.get(ftype, ftype) if ros == 2 else ftype)
-        if arraylen >= 0:
-            examples.append("[]")
-        elif ftype not in _PRIMITIVES:
-            examples.append("{}")
-        else:
-            examples.append("" if ftype == "string" else "0.0" if ftype.startswith("float") else "0")
-    return {"type": kind, "fieldnames": names, "fieldtypes": types, "fieldarraylen": lens, "examples": examples,
+        arraylen = 0 if ftype.endswith("[]") else -1
+        out.append((fname, _resolve(ftype.removesuffix("[]"), kind), arraylen))
+    return out
+
+
+def _example(ftype: str, arraylen: int) -> str:
+    if arraylen >= 0:
+        return "[]"
+    if ftype not in _PRIMITIVES:
+        return "{}"
+    return "" if ftype == "string" else "0.0" if ftype.startswith("float") else "0"
+
+
+def _typedef(kind: str, ros: int) -> dict[str, Any]:
+    fields = _fields(kind, ros)
+    return {"type": kind, "fieldnames": [f[0] for f in fields],
+            "fieldtypes": [_IDL.get(f[1], f[1]) if ros == 2 else f[1] for f in fields],
+            "fieldarraylen": [f[2] for f in fields], "examples": [_example(f[1], f[2]) for f in fields],
             "constnames": [], "constvalues": []}
 
 
@@ -142,11 +146,8 @@ def typedefs(kind: str, ros: int) -> list[dict[str, Any]] | None:
         if k == "time":
             out.append(dict(_TIME_1))
             return
-        td = _typedef(k, ros)
-        out.append(td)
-        defs = _DEFS_2 if ros == 2 else _DEFS_1
-        for line in defs[k].splitlines():
-            sub = _resolve(line.split()[0].removesuffix("[]"), k, ros)
+        out.append(_typedef(k, ros))
+        for _, sub, _ in _fields(k, ros):
             if sub not in _PRIMITIVES:
                 walk(sub)
 
