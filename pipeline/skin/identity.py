@@ -60,6 +60,10 @@ DENIED = ("not on an arm", "on the forearm")  # the skeleton's verdicts
 # object. The forearm moves with the hand it leads to, and once the skeleton is gone the two cannot
 # be told apart: that verdict holds only where it was given.
 FOLLOWED_VERDICT = "not on an arm"
+# ... but not when it was given within a forearm (FOREARM_M) of a hand joint: that is the far side of
+# the arm's own forearm, past a wrist the skeleton misplaced by a few centimetres, and it moves with
+# the hand beside it; it holds only where it was given, as "on the forearm" does.
+NEAR_ARM_VERDICT = "not on an arm, within a forearm of one"
 DENIED_DETAIL = "a healthy skeleton said it is no hand, and it has been seen since without a jump"
 
 
@@ -220,11 +224,14 @@ class HandIdentity:
             if h.reason in DENIED or h.reason is None:
                 d = next((d for d in self.denials if d.same(h)), None)
                 if h.reason in DENIED:
+                    verdict = str(h.reason)
+                    if verdict == FOLLOWED_VERDICT and h.arm_distance_m is not None and h.arm_distance_m < FOREARM_M:
+                        verdict = NEAR_ARM_VERDICT
                     if d is None:
-                        self.denials.append(Denial(h.bbox, h.surface_z, t, h.position.copy(), str(h.reason)))
+                        self.denials.append(Denial(h.bbox, h.surface_z, t, h.position.copy(), verdict))
                     else:
                         d.seen(h, t)
-                        d.verdict = str(h.reason)
+                        d.verdict = verdict
                 elif d is not None:
                     d.seen(h, t)
                     self._deny(h, out)
@@ -287,12 +294,15 @@ class HandIdentity:
 
     def choose(self, t: float, hyps: Sequence[Hypothesis], prediction: tuple[np.ndarray, np.ndarray] | None,
                robot_m: np.ndarray, skeleton_hands: Sequence[np.ndarray], covered: object, cfg: HandConfig,
-               lost_after_s: float, hidden: Callable[[np.ndarray], bool] | None = None) -> Hypothesis | None:
+               lost_after_s: float, hidden: Callable[[np.ndarray], bool] | None = None,
+               shown: Callable[[np.ndarray], bool] | None = None) -> Hypothesis | None:
         """The followed hand among the valid ``hyps`` of this frame (None: not seen this frame).
 
         ``prediction`` is the followed track's (position, covariance) at ``t`` (None: no track);
         ``covered(p)`` says whether this frame's search covered position ``p``; ``hidden(p)`` whether
-        a nearer surface covers it in this frame's depth image (None: never asked). Every hypothesis
+        a nearer surface covers it in this frame's depth image (None: never asked); ``shown(p)``
+        whether a healthy skeleton's hand joint ``p`` is seen in this frame (skin at it, not hidden;
+        None: never asked, as if not). Every hypothesis
         gets its ``track`` and ``confirmed``; the one returned is the followed hand."""
         valid = [h for h in hyps if h.reason is None]
         self.switched = False
@@ -399,18 +409,28 @@ class HandIdentity:
         if followed is not None:
             self.misses = 0
             # The other hand came nearer: not another part of the followed hand's own limb (the elbow
-            # of its bare arm: the same skin region, within a forearm of it), which is seen.
+            # of its bare arm: the same skin region, within a forearm of it), which is seen. Where a
+            # healthy skeleton with both hand joints believable puts one on the followed hand, only a
+            # candidate it puts the other on is the other hand (not the forearm reaching past it).
+            vouched = len(skeleton_hands) >= 2 and _agrees(followed, skeleton_hands)
             nearer = [h for h in confirmed if to_robot(h) < to_robot(followed) - cfg.switch_margin_m
-                      and not self._same_limb(h, followed, skeleton_hands)]
+                      and not self._same_limb(h, followed, skeleton_hands)
+                      and (not vouched or _agrees(h, skeleton_hands))]
             if nearer:
                 return self._take(t, min(nearer, key=to_robot), followed, cfg)
             return followed
         if prediction is not None:
             self.misses += 1
-            if self.misses >= cfg.confirm_frames:
+            # A healthy skeleton hand where the followed hand is predicted, and seen there (skin at it,
+            # not hidden in depth): the hand is there, too little of it found to be a whole hand (most
+            # of it behind a box); it keeps its place however long the skin misses it.
+            held = self._held(prediction, skeleton_hands, cfg) if shown is not None else None
+            if held is not None and shown is not None and not shown(held):
+                held = None
+            if held is None and self.misses >= cfg.confirm_frames:
                 # Missed as many times as a new hand needs to be confirmed: a confirmed one takes over.
                 pool = confirmed
-            elif (held := self._held(prediction, skeleton_hands, cfg)) is None:
+            elif held is None and (held := self._held(prediction, skeleton_hands, cfg)) is None:
                 # Not seen, and no healthy skeleton hand where it was: one the skeleton agrees with
                 # takes over at once, unless it is farther from the robot than the followed hand was
                 # predicted (by the switch margin): the hand nearest the robot, missed for a frame
@@ -425,6 +445,9 @@ class HandIdentity:
                 # margin, as it would take over from a seen hand.
                 limit = dist(held, robot_m) - cfg.switch_margin_m
                 pool = [h for h in confirmed if to_robot(h) < limit]
+                # A candidate at that skeleton hand is the followed hand found again, beside where its
+                # track predicted it (a fast hand outruns its prediction): taken at once.
+                pool += [h for h in others if dist(h.position, held) <= AGREE_M and id(h) not in denied]
             if pool:
                 return self._take(t, min(pool, key=to_robot), None, cfg)
         if prediction is None:

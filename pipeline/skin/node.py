@@ -169,6 +169,11 @@ def _no_skin_at(p: np.ndarray, s: _Search, frame: Frame) -> bool:
     return not bool((np.einsum("ij,ij->i", d, d) <= SEEN_SKIN_M**2).any())
 
 
+def _shown(s: _Search, frame: Frame, p: np.ndarray) -> bool:
+    """Is the skeleton hand ``p`` seen in this frame: not hidden in the depth image and skin near it?"""
+    return hidden_at(frame.depth_mm, frame.K, p) is None and not _no_skin_at(p, s, frame)
+
+
 HAND_RG_KEEP_S = 5.0  # the followed hand's colour is forgotten this long after its last strong frame
 HAND_RG_RATE = 0.2
 HAND_RG_SETTLE = 5  # strong frames that agree before the colour judges anything (a sixth of a second)
@@ -639,7 +644,8 @@ class SkinNode:
         robot = np.asarray(cfg.robot.camera_position_m)
         hidden = partial(covered_at, frame.depth_mm, frame.K)
         chosen = self.identity.choose(frame.stamp_s, s.hyps, pred, robot, arms.hands if arms is not None else [],
-                                      s.covered, cfg.hand, cfg.track.lost_after_s, hidden)
+                                      s.covered, cfg.hand, cfg.track.lost_after_s, hidden,
+                                      partial(_shown, s, frame))
         if chosen is not None:
             chosen.position = self.shape.place(frame.stamp_s, self.identity.followed_id, chosen)
         cands = self._candidates(cfg, s.hyps, chosen, robot)

@@ -470,3 +470,78 @@ def test_a_shirts_fold_is_not_the_hands_that_are_behind_the_back_from_the_first_
     # frames with no hand in view. Taken up only after two strong frames in a row: 1.
     hidden = _published_behind_the_back(1, 50)
     assert len(hidden) >= 35 and sum(hidden) <= 3, sum(hidden)
+
+
+def test_a_hand_the_skeleton_holds_in_sight_is_not_given_to_the_farther_hand() -> None:
+    """The followed hand is not found by the skin (most of it behind a box) while a healthy skeleton
+    puts it where it was predicted and the image shows it there (``shown``): the farther hand, confirmed,
+    never takes over however many frames the skin misses it; where the image does not show it (hidden
+    in depth, no skin there) it waits its turn as before. A confirmed candidate at that skeleton hand
+    is the followed hand, found again: taken at once."""
+    hand, other = np.array([0.0, 0.0, 1.5]), np.array([-0.4, 0.3, 1.7])  # the other one farther from the robot
+
+    def run(shown: bool, seen: tuple[np.ndarray, ...] = ()) -> list[Hypothesis | None]:
+        ident = HandIdentity()
+        for k in range(5):
+            ident.choose(k * 0.033, [hyp(tuple(hand)), hyp(tuple(other))], None if k == 0 else (hand, COV), ROBOT,
+                         [hand, other], everywhere, CFG, 0.5)
+        bones = [hand + 0.02, other]
+        return [ident.choose((5 + k) * 0.033, [hyp(tuple(other))] + [weak_or_not(tuple(s), True) for s in seen],
+                             (hand, COV),
+                             ROBOT, bones, everywhere, CFG, 0.5, shown=lambda _p: shown)
+                for k in range(3 * CFG.confirm_frames)]
+
+    assert all(g is None for g in run(shown=True))
+    gone = run(shown=False)
+    assert all(g is None for g in gone[:CFG.confirm_frames - 1])
+    assert gone[CFG.confirm_frames - 1] is not None and np.allclose(gone[CFG.confirm_frames - 1].position, other)
+    # Found again as weaker evidence (embedded) beyond the gate round the prediction, but where the
+    # skeleton puts the hand: once the skeleton has confirmed it, it is the followed hand.
+    again = hand + np.array([0.02, 0.11, 0.02])
+    back = run(shown=True, seen=(again,))
+    got = [g for g in back if g is not None]
+    assert got and all(np.allclose(g.position, again) for g in got)
+
+
+def test_a_nearer_candidate_no_skeleton_hand_agrees_with_never_takes_over_from_one_it_does() -> None:
+    """A healthy skeleton puts a hand on the followed candidate and none on a nearer one (the
+    forearm of the other arm reaching past it): the nearer one does not take over, however long it
+    is seen; the other hand, where the skeleton puts its other hand joint, does once confirmed. With
+    one arm's hand joint not believable (on its elbow: the tracker's elbow-as-hand fault), the
+    skeleton cannot say where that arm's hand is, and the nearer one takes over as before."""
+    hand, forearm, other_hand = (0.0, 0.0, 1.0), (0.1, 0.1, 0.85), (0.2, 0.15, 0.8)  # nearer the robot in turn
+
+    def run(newcomer: tuple[float, float, float], both: bool = True) -> tuple[float, ...]:
+        ident, pred, last = HandIdentity(), np.asarray(hand), hand
+        bones = [np.asarray(hand) + 0.01] + ([np.asarray(other_hand) + 0.01] if both else [])
+        for k in range(3 + 3 * CFG.confirm_frames):
+            hyps = [hyp(hand, region=1)] + ([hyp(newcomer, region=2)] if k >= 3 else [])
+            got = ident.choose(k * 0.033, hyps, None if k < 2 else (pred, COV), ROBOT, bones, everywhere, CFG, 0.5)
+            if got is not None:
+                pred, last = got.position, tuple(got.position)
+        return last
+
+    assert run(forearm) == hand
+    assert run(other_hand) == other_hand
+    assert run(forearm, both=False) == forearm
+
+
+def test_a_healthy_skeletons_no_hand_near_an_arm_stays_where_it_was_given() -> None:
+    """The skeleton put a piece of skin just beyond its forearm "not on an arm" (19 cm from the hand
+    joint: the far side of the forearm, past the wrist's sleeve gap); once the skeleton is lost, that
+    verdict must not ride onto the hand beside it, which moves with it: the hand is taken up. A
+    verdict on something far from both arms (another person's hand) does follow it as it moves."""
+    import dataclasses
+
+    def taken(arm_m: float) -> bool:
+        ident = HandIdentity()
+        piece, hand = (0.3, 0.2, 1.5), (0.3, 0.32, 1.5)  # 12 cm apart: within a tentative track's gate
+        h = hyp(piece)
+        h.reason, h.arm_distance_m = "not on an arm", arm_m
+        ident.choose(0.0, [h], None, ROBOT, [np.array([0.3, 0.0, 1.5])], everywhere, CFG, 0.5)
+        moved = dataclasses.replace(hyp(hand), bbox=(0, 30, 10, 40))  # its image box elsewhere: it moved
+        got = [ident.choose((1 + k) * 0.033, [moved], None, ROBOT, [], everywhere, CFG, 0.5) for k in range(4)]
+        return any(g is not None for g in got)
+
+    assert taken(0.19)
+    assert not taken(0.60)
