@@ -60,10 +60,6 @@ DENIED = ("not on an arm", "on the forearm")  # the skeleton's verdicts
 # object. The forearm moves with the hand it leads to, and once the skeleton is gone the two cannot
 # be told apart: that verdict holds only where it was given.
 FOLLOWED_VERDICT = "not on an arm"
-# ... but not when it was given within a forearm (FOREARM_M) of a hand joint: that is the far side of
-# the arm's own forearm, past a wrist the skeleton misplaced by a few centimetres, and it moves with
-# the hand beside it; it holds only where it was given, as "on the forearm" does.
-NEAR_ARM_VERDICT = "not on an arm, within a forearm of one"
 DENIED_DETAIL = "a healthy skeleton said it is no hand, and it has been seen since without a jump"
 
 
@@ -224,14 +220,11 @@ class HandIdentity:
             if h.reason in DENIED or h.reason is None:
                 d = next((d for d in self.denials if d.same(h)), None)
                 if h.reason in DENIED:
-                    verdict = str(h.reason)
-                    if verdict == FOLLOWED_VERDICT and h.arm_distance_m is not None and h.arm_distance_m < FOREARM_M:
-                        verdict = NEAR_ARM_VERDICT
                     if d is None:
-                        self.denials.append(Denial(h.bbox, h.surface_z, t, h.position.copy(), verdict))
+                        self.denials.append(Denial(h.bbox, h.surface_z, t, h.position.copy(), str(h.reason)))
                     else:
                         d.seen(h, t)
-                        d.verdict = verdict
+                        d.verdict = str(h.reason)
                 elif d is not None:
                     d.seen(h, t)
                     self._deny(h, out)

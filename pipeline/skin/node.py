@@ -133,6 +133,20 @@ class Arms:
         return None
 
 
+def arm_verdict(arms: Arms, p: np.ndarray, gate_m: float) -> tuple[str, str] | None:
+    """A healthy skeleton's "no hand" on a candidate at ``p`` (reason, detail), or None. On a forearm
+    first: a piece of it near the elbow of a long forearm lies farther than the gate from the hand
+    joint, but it is that arm's and moves with its hand ("on the forearm" is remembered only where it
+    was given; "not on an arm" follows what moves: another person's hand, an object carried)."""
+    along = arms.on_forearm(p)
+    if along is not None:
+        return "on the forearm", f"{100 * along:.0f} % of the way from elbow to hand joint: behind the wrist"
+    d = arms.distance(p)
+    if d > gate_m:
+        return "not on an arm", f"{100 * d:.0f} cm from the nearer hand joint"
+    return None
+
+
 def _vouches(arms: Arms, hyps: list[Hypothesis], p: np.ndarray) -> bool:
     """Does a healthy skeleton hand joint vouch for the candidate at ``p``: within ``ON_HAND_M`` of
     it, and no other live candidate nearer that joint? A joint is one hand: the fingers of the other
@@ -711,14 +725,9 @@ class SkinNode:
                 continue
             if arms is not None:
                 hyp.arm_distance_m = arms.distance(hyp.position)
-                if hyp.arm_distance_m > cfg.hand.arm_gate_m:
-                    hyp.reason = "not on an arm"
-                    hyp.detail = f"{100 * hyp.arm_distance_m:.0f} cm from the nearer hand joint"
-                    continue
-                along = arms.on_forearm(hyp.position)
-                if along is not None:
-                    hyp.reason = "on the forearm"
-                    hyp.detail = f"{100 * along:.0f} % of the way from elbow to hand joint: behind the wrist"
+                verdict = arm_verdict(arms, hyp.position, cfg.hand.arm_gate_m)
+                if verdict is not None:
+                    hyp.reason, hyp.detail = verdict
                     continue
         # What still shows of a hand going out of view stands for it only where no other candidate does
         # (a fist at the border with its fingers cut off beside it is the fist).

@@ -208,6 +208,25 @@ def test_the_forearm_test_spares_the_hand_and_a_collapsed_arm() -> None:
     assert collapsed.on_forearm(el + np.array([0.0, 0.1, 0.0])) is None  # the tracker put the hand on the elbow
 
 
+def test_a_piece_of_a_long_forearm_near_its_elbow_is_on_the_forearm_not_off_the_arms() -> None:
+    """Near the elbow of a 32 cm forearm a piece of it lies farther than the arm gate (18 cm) from the
+    hand joint; it is still that arm's forearm (a verdict that stays where it was given, since it moves
+    with its hand), not "not on an arm" (a verdict that follows what moves). Off both arms it is."""
+    from pipeline.skin.node import Arms, arm_verdict
+
+    gate = HandConfig().arm_gate_m
+    sh, el, ha = np.array([0.2, -0.3, 1.5]), np.array([0.25, 0.0, 1.5]), np.array([0.25, 0.32, 1.45])
+    arms = Arms([(sh, el, ha), (-sh, -el, -ha)], [ha, -ha])
+    near_elbow = el + 0.3 * (ha - el) + np.array([0.02, 0.0, 0.0])
+    assert arms.distance(near_elbow) > gate
+    got = arm_verdict(arms, near_elbow, gate)
+    assert got is not None and got[0] == "on the forearm"
+    away = np.array([0.7, 0.3, 1.2])
+    got = arm_verdict(arms, away, gate)
+    assert got is not None and got[0] == "not on an arm"
+    assert arm_verdict(arms, ha + np.array([0.0, 0.03, 0.0]), gate) is None  # the hand itself
+
+
 def _limb(length_m: float, n: int = 2000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The visible half of a limb (radius 4 cm) along +x from x = 0, 1.5 m away; image u, v."""
     rng = np.random.default_rng(2)

@@ -525,23 +525,3 @@ def test_a_nearer_candidate_no_skeleton_hand_agrees_with_never_takes_over_from_o
     assert run(other_hand) == other_hand
     assert run(forearm, both=False) == forearm
 
-
-def test_a_healthy_skeletons_no_hand_near_an_arm_stays_where_it_was_given() -> None:
-    """The skeleton put a piece of skin just beyond its forearm "not on an arm" (19 cm from the hand
-    joint: the far side of the forearm, past the wrist's sleeve gap); once the skeleton is lost, that
-    verdict must not ride onto the hand beside it, which moves with it: the hand is taken up. A
-    verdict on something far from both arms (another person's hand) does follow it as it moves."""
-    import dataclasses
-
-    def taken(arm_m: float) -> bool:
-        ident = HandIdentity()
-        piece, hand = (0.3, 0.2, 1.5), (0.3, 0.32, 1.5)  # 12 cm apart: within a tentative track's gate
-        h = hyp(piece)
-        h.reason, h.arm_distance_m = "not on an arm", arm_m
-        ident.choose(0.0, [h], None, ROBOT, [np.array([0.3, 0.0, 1.5])], everywhere, CFG, 0.5)
-        moved = dataclasses.replace(hyp(hand), bbox=(0, 30, 10, 40))  # its image box elsewhere: it moved
-        got = [ident.choose((1 + k) * 0.033, [moved], None, ROBOT, [], everywhere, CFG, 0.5) for k in range(4)]
-        return any(g is not None for g in got)
-
-    assert taken(0.19)
-    assert not taken(0.60)
