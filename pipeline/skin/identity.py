@@ -417,13 +417,12 @@ class HandIdentity:
             # A healthy skeleton hand where the followed hand is predicted, and seen there (skin at it,
             # not hidden in depth): the hand is there, too little of it found to be a whole hand (most
             # of it behind a box); it keeps its place however long the skin misses it.
-            held = self._held(prediction, skeleton_hands, cfg) if shown is not None else None
-            if held is not None and shown is not None and not shown(held):
-                held = None
-            if held is None and self.misses >= cfg.confirm_frames:
+            held = self._held(prediction, skeleton_hands, cfg)
+            held_seen = held is not None and shown is not None and shown(held)
+            if not held_seen and self.misses >= cfg.confirm_frames:
                 # Missed as many times as a new hand needs to be confirmed: a confirmed one takes over.
                 pool = confirmed
-            elif held is None and (held := self._held(prediction, skeleton_hands, cfg)) is None:
+            elif held is None:
                 # Not seen, and no healthy skeleton hand where it was: one the skeleton agrees with
                 # takes over at once, unless it is farther from the robot than the followed hand was
                 # predicted (by the switch margin): the hand nearest the robot, missed for a frame

@@ -133,17 +133,17 @@ class Arms:
         return None
 
 
-def arm_verdict(arms: Arms, p: np.ndarray, gate_m: float) -> tuple[str, str] | None:
-    """A healthy skeleton's "no hand" on a candidate at ``p`` (reason, detail), or None. On a forearm
+def arm_verdict(arms: Arms, p: np.ndarray, distance_m: float, gate_m: float) -> tuple[str, str] | None:
+    """A healthy skeleton's "no hand" on a candidate at ``p``, ``distance_m`` from where its arms end
+    (``Arms.distance``), as (reason, detail), or None. On a forearm
     first: a piece of it near the elbow of a long forearm lies farther than the gate from the hand
     joint, but it is that arm's and moves with its hand ("on the forearm" is remembered only where it
     was given; "not on an arm" follows what moves: another person's hand, an object carried)."""
     along = arms.on_forearm(p)
     if along is not None:
         return "on the forearm", f"{100 * along:.0f} % of the way from elbow to hand joint: behind the wrist"
-    d = arms.distance(p)
-    if d > gate_m:
-        return "not on an arm", f"{100 * d:.0f} cm from the nearer hand joint"
+    if distance_m > gate_m:
+        return "not on an arm", f"{100 * distance_m:.0f} cm from the nearer hand joint"
     return None
 
 
@@ -725,7 +725,7 @@ class SkinNode:
                 continue
             if arms is not None:
                 hyp.arm_distance_m = arms.distance(hyp.position)
-                verdict = arm_verdict(arms, hyp.position, cfg.hand.arm_gate_m)
+                verdict = arm_verdict(arms, hyp.position, hyp.arm_distance_m, cfg.hand.arm_gate_m)
                 if verdict is not None:
                     hyp.reason, hyp.detail = verdict
                     continue
@@ -866,7 +866,7 @@ class SkinNode:
             if h is None:
                 continue
             p = np.asarray(h, dtype=np.float64)
-            if hidden_at(frame.depth_mm, frame.K, p) is not None or _no_skin_at(p, s, frame):
+            if not _shown(s, frame, p):
                 out.append(h)
         return tuple(out)
 

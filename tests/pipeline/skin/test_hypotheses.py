@@ -219,12 +219,13 @@ def test_a_piece_of_a_long_forearm_near_its_elbow_is_on_the_forearm_not_off_the_
     arms = Arms([(sh, el, ha), (-sh, -el, -ha)], [ha, -ha])
     near_elbow = el + 0.3 * (ha - el) + np.array([0.02, 0.0, 0.0])
     assert arms.distance(near_elbow) > gate
-    got = arm_verdict(arms, near_elbow, gate)
+    got = arm_verdict(arms, near_elbow, arms.distance(near_elbow), gate)
     assert got is not None and got[0] == "on the forearm"
     away = np.array([0.7, 0.3, 1.2])
-    got = arm_verdict(arms, away, gate)
+    got = arm_verdict(arms, away, arms.distance(away), gate)
     assert got is not None and got[0] == "not on an arm"
-    assert arm_verdict(arms, ha + np.array([0.0, 0.03, 0.0]), gate) is None  # the hand itself
+    at_hand = ha + np.array([0.0, 0.03, 0.0])
+    assert arm_verdict(arms, at_hand, arms.distance(at_hand), gate) is None  # the hand itself
 
 
 def _limb(length_m: float, n: int = 2000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
