@@ -1,0 +1,168 @@
+"""Why visible hands are missed: a census of the random suite, frame by frame, against the render's truth.
+
+    python scripts/miss_census.py --seed 5 --episodes 200 [--where skeleton=lost_start] [--json FILE]
+
+Runs the default pipeline on each episode (as ``handtrack eval --random`` does) and, for every frame
+with a hand in view, asks whether the published position is on the hand to hand over to (the one
+nearest the robot, or either where the two are tied: ``suite.truth_error_m``, ``suite.ON_HAND_M``).
+Where it is not, the frame is counted by what was published (nothing, the other hand, something
+else) and by the best the identity step had at that hand: the hypothesis nearest it within
+``NEAR_M``, if any, and whether it was rejected (its reason), valid but weaker evidence (why: patchy,
+goes on behind a nearer surface, ...), valid and strong but not confirmed, or confirmed and not
+chosen. So a miss is put where it happens: in the colour test and the clustering (no hypothesis at
+the hand), in the shape rules, or in the identity step. ``--where KEY=VALUE`` (repeatable) keeps the
+episodes whose drawn condition has that value. Uses both cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import collections
+import json
+import sys
+from multiprocessing import Pool
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+NEAR_M = 0.06  # a hypothesis this near the hand's palm centre is "at the hand"
+
+
+def _outcome(rows: list[tuple[np.ndarray, str | None, str | None, bool]], targets: np.ndarray) -> str:
+    """The best the identity step had at the target hand(s): ``rows`` are (position, reason, why
+    weak, confirmed) per hypothesis of the frame."""
+    best: tuple[float, str | None, str | None, bool] | None = None
+    for p, reason, why, confirmed in rows:
+        d = float(np.min(np.linalg.norm(targets - p, axis=1)))
+        if d <= NEAR_M and (best is None or d < best[0]):
+            best = (d, reason, why, confirmed)
+    if best is None:
+        return "no hypothesis at the hand"
+    _, reason, why, confirmed = best
+    if reason is not None:
+        return f"rejected: {reason}"
+    if why is not None:
+        return f"weaker evidence: {why}"
+    return "confirmed, not chosen" if confirmed else "strong, not yet confirmed"
+
+
+def _why_weak(h: Any) -> str | None:
+    """Why a valid hypothesis is weaker evidence (``Hypothesis.embedded``, in its order), short; None: it is not."""
+    if not h.embedded:
+        return None
+    if h.face_sized:
+        return "face-sized"
+    if h.patchy:
+        return "patchy"
+    for name, fn in (("off the skin locus", h.locus_fn), ("unlike the followed hand", h.unlike_fn),
+                     ("goes on behind a nearer surface", h.behind_fn)):
+        if fn is not None and fn():
+            return name
+    why = h.embedded_fn() if h.embedded_fn is not None else None
+    return why.split(":")[0] if why else "embedded"
+
+
+def episode(args: tuple[int, int, int, str]) -> tuple[int, dict[str, str], dict[str, int]]:
+    seed, index, frames, sensor = args
+    import cv2
+
+    from pipeline.config import apply_patch, load_config
+    from pipeline.evaluate import positions
+    from pipeline.offline import run_offline
+    from pipeline.recording import Recording
+    from pipeline.sensors import FOCAL_SCALE, JOINED, NOISE_SCALE, degrade
+    from pipeline.skin import identity
+    from pipeline.sources.episodes import Episode
+    from pipeline.suite import ON_HAND_M, TIE_FRACTION, TIE_M
+
+    cv2.setNumThreads(1)
+    cfg = load_config(ROOT / "config.yaml")
+    ep = Episode(seed, index, "vga", cfg.source.fps, FOCAL_SCALE.get(sensor, 1.0), NOISE_SCALE.get(sensor, 1.0),
+                 sensor in JOINED)
+    rendered = [ep.render(i) for i in range(frames)]
+    rng = np.random.default_rng([seed, index, 7])  # as the suite degrades them
+    rec = Recording.from_frames([degrade(f, sensor, rng) for f, _ in rendered])
+    cfg = apply_patch(cfg, {"robot": {"position_m": list(ep.robot_c)}})
+
+    seen: dict[float, list[tuple[np.ndarray, str | None, str | None, bool]]] = {}
+    choose = identity.HandIdentity.choose
+
+    def spy(self: Any, t: float, hyps: Any, *a: Any, **k: Any) -> Any:
+        out = choose(self, t, hyps, *a, **k)
+        rows = []
+        for h in hyps:
+            rows.append((h.position.copy(), h.reason, _why_weak(h) if h.reason is None else None, bool(h.confirmed)))
+        seen[round(t, 4)] = rows  # the last search of the frame is the one that decided
+        return out
+
+    identity.HandIdentity.choose = spy  # type: ignore[method-assign]
+    try:
+        run = asyncio.run(run_offline(rec, cfg, ("/hand_followed",)))
+    finally:
+        identity.HandIdentity.choose = choose  # type: ignore[method-assign]
+    est = positions(run.messages["/hand_followed"])
+    robot = np.asarray(ep.robot_c, dtype=np.float64)
+    tally: collections.Counter[str] = collections.Counter()
+    for i, (frame, truth) in enumerate(rendered):
+        vis = np.isfinite(truth.hands).all(axis=1)
+        if not vis.any():
+            continue
+        hands = truth.hands[vis]
+        d_robot = np.linalg.norm(hands - robot, axis=1)
+        targets = hands[d_robot <= d_robot.min() + max(TIE_M, TIE_FRACTION * d_robot.min())]
+        have = bool(np.isfinite(est[i]).all())
+        if have and float(np.min(np.linalg.norm(targets - est[i], axis=1))) <= ON_HAND_M:
+            tally["found"] += 1
+            continue
+        published = ("nothing" if not have else
+                     "the other hand" if float(np.min(np.linalg.norm(hands - est[i], axis=1))) <= ON_HAND_M else
+                     "something else")
+        rows = seen.get(round(frame.stamp_s, 4))
+        tally[f"{published} | {'no search' if rows is None else _outcome(rows, targets)}"] += 1
+    return index, dict(ep.conditions), dict(tally)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seed", type=int, default=5)
+    ap.add_argument("--episodes", type=int, default=200)
+    ap.add_argument("--frames", type=int, default=90)
+    ap.add_argument("--sensor", default="as_rendered")
+    ap.add_argument("--where", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--json", type=Path, help="also write the census (and each episode's) here")
+    args = ap.parse_args()
+    from pipeline.sources.episodes import Episode
+
+    where = [w.split("=", 1) for w in args.where]
+    if any(len(w) != 2 for w in where):
+        ap.error("--where takes KEY=VALUE")
+    chosen = [i for i in range(args.episodes)
+              if all(Episode(args.seed, i, "vga", 30.0).conditions.get(k) == v for k, v in where)]
+    print(f"{len(chosen)} episodes", file=sys.stderr)
+    total: collections.Counter[str] = collections.Counter()
+    per: dict[int, dict[str, Any]] = {}
+    jobs = [(args.seed, i, args.frames, args.sensor) for i in chosen]
+    with Pool(2) as pool:
+        for index, conditions, tally in pool.imap_unordered(episode, jobs):
+            total.update(tally)
+            per[index] = {"conditions": conditions, "tally": tally}
+    visible = sum(total.values())
+    print(f"frames with a hand in view: {visible}; found: {total['found']}")
+    print("missed, by what was published | the best hypothesis at the hand:")
+    for key, n in total.most_common():
+        if key != "found":
+            print(f"{n:7d}  {key}")
+    if args.json:
+        args.json.write_text(json.dumps({"seed": args.seed, "sensor": args.sensor, "where": args.where,
+                                         "total": dict(total), "episodes": {str(k): per[k] for k in sorted(per)}},
+                                        indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
