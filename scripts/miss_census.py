@@ -21,6 +21,7 @@ import asyncio
 import collections
 import json
 import sys
+from collections.abc import Callable
 from multiprocessing import Pool
 from pathlib import Path
 from typing import Any
@@ -31,24 +32,51 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 NEAR_M = 0.06  # a hypothesis this near the hand's palm centre is "at the hand"
+SKIN_NEAR_M = 0.08  # skin points this near the palm centre are the hand's (a hand is 16-19 cm long)
+MIN_POINTS = 10  # fewer skin points than this at the hand: as good as none (a region needs 30)
 
 
-def _outcome(rows: list[tuple[np.ndarray, str | None, str | None, bool]], targets: np.ndarray) -> str:
+def _near(p: np.ndarray | None, targets: np.ndarray, r: float) -> int:
+    """How many of the points ``p`` lie within ``r`` of any of ``targets``."""
+    if p is None or p.shape[0] == 0:
+        return 0
+    d = np.linalg.norm(p[:, None, :].astype(np.float64) - targets[None, :, :], axis=2).min(axis=1)
+    return int(np.count_nonzero(d <= r))
+
+
+def _outcome(rows: list[tuple[np.ndarray, str | None, str | None, bool, np.ndarray | None]], targets: np.ndarray,
+             covered: Callable[[np.ndarray], bool] | None = None, raw_skin: np.ndarray | None = None,
+             skin: np.ndarray | None = None, far_m: float = np.inf) -> str:
     """The best the identity step had at the target hand(s): ``rows`` are (position, reason, why
-    weak, confirmed) per hypothesis of the frame."""
+    weak, confirmed, its points) per hypothesis of the frame; with none at the hand, where it was
+    lost (``covered``: the search region; ``raw_skin``, ``skin``: the skin points before and after
+    face removal; ``far_m``: the depth band's far limit)."""
     best: tuple[float, str | None, str | None, bool] | None = None
-    for p, reason, why, confirmed in rows:
+    for p, reason, why, confirmed, _ in rows:
         d = float(np.min(np.linalg.norm(targets - p, axis=1)))
         if d <= NEAR_M and (best is None or d < best[0]):
             best = (d, reason, why, confirmed)
-    if best is None:
-        return "no hypothesis at the hand"
-    _, reason, why, confirmed = best
-    if reason is not None:
-        return f"rejected: {reason}"
-    if why is not None:
-        return f"weaker evidence: {why}"
-    return "confirmed, not chosen" if confirmed else "strong, not yet confirmed"
+    if best is not None:
+        _, reason, why, confirmed = best
+        if reason is not None:
+            return f"rejected: {reason}"
+        if why is not None:
+            return f"weaker evidence: {why}"
+        return "confirmed, not chosen" if confirmed else "strong, not yet confirmed"
+    lost = "no hypothesis at the hand"
+    if covered is not None and not any(covered(t) for t in targets):
+        return f"{lost}: outside the search region"
+    if float(targets[:, 2].min()) > far_m:
+        return f"{lost}: beyond the depth band"
+    if _near(raw_skin, targets, SKIN_NEAR_M) < MIN_POINTS:
+        return f"{lost}: no skin there (colour test)"
+    if _near(skin, targets, SKIN_NEAR_M) < MIN_POINTS:
+        return f"{lost}: its skin erased with a face"
+    holders = [(reason, n) for _, reason, _, _, pts in rows if (n := _near(pts, targets, SKIN_NEAR_M)) >= MIN_POINTS]
+    if not holders:
+        return f"{lost}: its skin in no candidate (too few points for a region)"
+    reason = max(holders, key=lambda x: x[1])[0]
+    return f"{lost}: in a candidate centred farther off ({reason or 'valid'})"
 
 
 def _why_weak(h: Any) -> str | None:
@@ -76,7 +104,8 @@ def episode(args: tuple[int, int, int, str]) -> tuple[int, dict[str, str], dict[
     from pipeline.offline import run_offline
     from pipeline.recording import Recording
     from pipeline.sensors import FOCAL_SCALE, JOINED, NOISE_SCALE, degrade
-    from pipeline.skin import identity
+    from pipeline.skin import node as skin_node
+    from pipeline.skin.depth import back_project
     from pipeline.sources.episodes import Episode
     from pipeline.suite import ON_HAND_M, TIE_FRACTION, TIE_M
 
@@ -89,22 +118,22 @@ def episode(args: tuple[int, int, int, str]) -> tuple[int, dict[str, str], dict[
     rec = Recording.from_frames([degrade(f, sensor, rng) for f, _ in rendered])
     cfg = apply_patch(cfg, {"robot": {"position_m": list(ep.robot_c)}})
 
-    seen: dict[float, list[tuple[np.ndarray, str | None, str | None, bool]]] = {}
-    choose = identity.HandIdentity.choose
+    seen: dict[float, Any] = {}
+    decide = skin_node.SkinNode._decide
 
-    def spy(self: Any, t: float, hyps: Any, *a: Any, **k: Any) -> Any:
-        out = choose(self, t, hyps, *a, **k)
-        rows = []
-        for h in hyps:
-            rows.append((h.position.copy(), h.reason, _why_weak(h) if h.reason is None else None, bool(h.confirmed)))
-        seen[round(t, 4)] = rows  # the last search of the frame is the one that decided
+    def spy(self: Any, cfg_: Any, frame: Any, srch: Any, *a: Any) -> Any:
+        out = decide(self, cfg_, frame, srch, *a)
+        skin = None if srch.skin is None else back_project(*srch.skin, frame.K)
+        rows = [(h.position.copy(), h.reason, _why_weak(h) if h.reason is None else None, bool(h.confirmed),
+                 None if skin is None else skin[h.idx]) for h in srch.hyps]
+        seen[round(frame.stamp_s, 4)] = (rows, srch.covered, srch.raw_skin, skin)  # the last search decided
         return out
 
-    identity.HandIdentity.choose = spy  # type: ignore[method-assign]
+    skin_node.SkinNode._decide = spy  # type: ignore[method-assign]
     try:
         run = asyncio.run(run_offline(rec, cfg, ("/hand_followed",)))
     finally:
-        identity.HandIdentity.choose = choose  # type: ignore[method-assign]
+        skin_node.SkinNode._decide = decide  # type: ignore[method-assign]
     est = positions(run.messages["/hand_followed"])
     robot = np.asarray(ep.robot_c, dtype=np.float64)
     tally: collections.Counter[str] = collections.Counter()
@@ -122,8 +151,9 @@ def episode(args: tuple[int, int, int, str]) -> tuple[int, dict[str, str], dict[
         published = ("nothing" if not have else
                      "the other hand" if float(np.min(np.linalg.norm(hands - est[i], axis=1))) <= ON_HAND_M else
                      "something else")
-        rows = seen.get(round(frame.stamp_s, 4))
-        tally[f"{published} | {'no search' if rows is None else _outcome(rows, targets)}"] += 1
+        got = seen.get(round(frame.stamp_s, 4))
+        why = "no search" if got is None else _outcome(got[0], targets, got[1], got[2], got[3], cfg.skin.depth.far_m)
+        tally[f"{published} | {why}"] += 1
     return index, dict(ep.conditions), dict(tally)
 
 

@@ -18,15 +18,28 @@ import miss_census  # noqa: E402
 def test_a_miss_is_put_where_it_happens() -> None:
     at = np.array([[0.0, 0.0, 1.0]])
     far = np.array([0.5, 0.0, 1.0])
-    assert miss_census._outcome([], at) == "no hypothesis at the hand"
-    assert miss_census._outcome([(far, None, None, True)], at) == "no hypothesis at the hand"
     near = at[0] + 0.02
-    assert miss_census._outcome([(near, "flat", None, False), (far, None, None, True)], at) == "rejected: flat"
-    assert miss_census._outcome([(near, None, "patchy", False)], at) == "weaker evidence: patchy"
-    assert miss_census._outcome([(near, None, None, False)], at) == "strong, not yet confirmed"
+    on_hand = at + np.random.default_rng(1).normal(0, 0.02, (40, 3))  # skin points of the hand
+    elsewhere = far + np.zeros((40, 3))
+    out = miss_census._outcome
+    assert out([(near, "flat", None, False, None), (far, None, None, True, None)], at) == "rejected: flat"
+    assert out([(near, None, "patchy", False, None)], at) == "weaker evidence: patchy"
+    assert out([(near, None, None, False, None)], at) == "strong, not yet confirmed"
     # The nearest hypothesis speaks for the hand, not any within reach.
-    assert miss_census._outcome([(at[0] + 0.05, "too big", None, False), (near, None, None, True)], at) \
+    assert out([(at[0] + 0.05, "too big", None, False, None), (near, None, None, True, None)], at) \
         == "confirmed, not chosen"
+    # None at the hand: where it was lost, first cut first.
+    lost = "no hypothesis at the hand: "
+    rows = [(far, None, None, True, elsewhere)]
+    assert out(rows, at, lambda p: False, on_hand, on_hand) == lost + "outside the search region"
+    assert out(rows, at, lambda p: True, on_hand, on_hand, far_m=0.9) == lost + "beyond the depth band"
+    assert out(rows, at, lambda p: True, elsewhere, elsewhere) == lost + "no skin there (colour test)"
+    assert out(rows, at, lambda p: True, on_hand, elsewhere) == lost + "its skin erased with a face"
+    assert out(rows, at, lambda p: True, on_hand, on_hand).startswith(lost + "its skin in no candidate")
+    # The hand's skin inside a larger candidate whose centre lies farther off (a tip at the fingers,
+    # a hand merged with its sleeve and judged whole).
+    merged = [(far, "too big", None, False, np.concatenate([on_hand, elsewhere]))]
+    assert out(merged, at, lambda p: True, on_hand, on_hand) == lost + "in a candidate centred farther off (too big)"
 
 
 def test_the_census_counts_each_visible_frame_once(tmp_path: Path) -> None:
