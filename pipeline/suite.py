@@ -28,7 +28,7 @@ import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -36,6 +36,12 @@ from pipeline.config import Config, apply_patch
 from pipeline.evaluate import positions, run_jobs
 from pipeline.sensors import FOCAL_SCALE, JOINED, NOISE_SCALE, degrade
 from pipeline.sensors import check as check_sensor
+
+if TYPE_CHECKING:
+    from pipeline.messages import Frame
+    from pipeline.offline import OfflineRun
+    from pipeline.recording import Recording
+    from pipeline.sources.episodes import Episode, Truth
 
 ON_HAND_M = 0.10
 LABEL_RADIUS_M = 0.12
@@ -69,16 +75,22 @@ class EpisodeScore:
     hand_px: np.ndarray  # int: pixels of the followed person's hands in view, at VGA
 
 
-def truth_error_m(est: np.ndarray, hands: np.ndarray, robot: np.ndarray) -> float:
-    """Distance to the followed hand: the visible hand nearest the robot, or, when the other hand is
-    no more than ``TIE_M`` or ``TIE_FRACTION`` of that distance farther, whichever of the two the
-    estimate is nearer: both are equally the hand to hand over to."""
-    ok = np.isfinite(hands).all(axis=1)
-    if not ok.any():
-        return math.nan
-    h = hands[ok]
+def target_hands(hands: np.ndarray, robot: np.ndarray) -> np.ndarray:
+    """The hand(s) to hand over to among ``hands`` (NaN rows: not visible): the visible hand nearest
+    the robot, and the other too when it is no more than ``TIE_M`` or ``TIE_FRACTION`` of that
+    distance farther (both are equally the hand to hand over to); empty when none is visible."""
+    h = hands[np.isfinite(hands).all(axis=1)]
+    if not h.shape[0]:
+        return h
     d_robot = np.linalg.norm(h - robot, axis=1)
-    valid = h[d_robot <= d_robot.min() + max(TIE_M, TIE_FRACTION * d_robot.min())]
+    return h[d_robot <= d_robot.min() + max(TIE_M, TIE_FRACTION * d_robot.min())]
+
+
+def truth_error_m(est: np.ndarray, hands: np.ndarray, robot: np.ndarray) -> float:
+    """Distance to the followed hand: to the nearer of ``target_hands`` (NaN when none is visible)."""
+    valid = target_hands(hands, robot)
+    if not valid.shape[0]:
+        return math.nan
     return float(np.linalg.norm(valid - est, axis=1).min())
 
 
@@ -97,25 +109,45 @@ def landed_on(est: np.ndarray, pts: np.ndarray, cls: np.ndarray, hand_visible: b
     return -1 if c == HAND and not hand_visible else c
 
 
-def run_episode(seed: int, index: int, frames: int, config_json: dict[str, Any],
-                resolution: str = "vga", sensor: str = "as_rendered") -> EpisodeScore:
-    """Render, track and score one episode (picklable: runs in a worker process)."""
-    import cv2
+@dataclass
+class TrackedEpisode:
+    """One random-suite episode rendered, degraded by its sensor and tracked offline."""
 
-    from pipeline.config import validate_config
+    episode: Episode
+    rendered: list[tuple[Frame, Truth]]  # as rendered, before the sensor
+    recording: Recording  # of the degraded frames
+    config: Config  # with the robot where the episode put it
+    run: OfflineRun
+
+
+def track_episode(seed: int, index: int, frames: int, config: Config, resolution: str = "vga",
+                  sensor: str = "as_rendered", topics: Sequence[str] = ("/hand_followed",)) -> TrackedEpisode:
+    """Render ``frames`` of episode ``index`` of suite ``seed``, degrade them as ``sensor`` does and
+    run them through the graph in lockstep, collecting ``topics`` (as the suite scores them)."""
     from pipeline.offline import run_offline
     from pipeline.recording import Recording
     from pipeline.sources.episodes import Episode
 
-    cv2.setNumThreads(1)
-    config = validate_config(config_json)
     ep = Episode(seed, index, resolution, config.source.fps, FOCAL_SCALE.get(sensor, 1.0), NOISE_SCALE.get(sensor, 1.0),
                  sensor in JOINED)
     rendered = [ep.render(i) for i in range(frames)]
     rng = np.random.default_rng([seed, index, 7])
     rec = Recording.from_frames([degrade(f, sensor, rng) for f, _ in rendered])
     cfg = apply_patch(config, {"robot": {"position_m": list(ep.robot_c)}})
-    run = asyncio.run(run_offline(rec, cfg, ("/hand_followed", "/object")))
+    return TrackedEpisode(ep, rendered, rec, cfg, asyncio.run(run_offline(rec, cfg, topics)))
+
+
+def run_episode(seed: int, index: int, frames: int, config_json: dict[str, Any],
+                resolution: str = "vga", sensor: str = "as_rendered") -> EpisodeScore:
+    """Render, track and score one episode (picklable: runs in a worker process)."""
+    import cv2
+
+    from pipeline.config import validate_config
+
+    cv2.setNumThreads(1)
+    tracked = track_episode(seed, index, frames, validate_config(config_json), resolution, sensor,
+                            ("/hand_followed", "/object"))
+    ep, rendered, rec, run = tracked.episode, tracked.rendered, tracked.recording, tracked.run
     est = positions(run.messages["/hand_followed"])
     skin = positions(run.messages["/object"])
     assert rec.hand_gt is not None

@@ -4,7 +4,7 @@
 
 Runs the default pipeline on each episode (as ``handtrack eval --random`` does) and, for every frame
 with a hand in view, asks whether the published position is on the hand to hand over to (the one
-nearest the robot, or either where the two are tied: ``suite.truth_error_m``, ``suite.ON_HAND_M``).
+nearest the robot, or either where the two are tied: ``suite.target_hands``; within ``suite.ON_HAND_M``).
 Where it is not, the frame is counted by what was published (nothing, the other hand, something
 else) and by the best the identity step had at that hand: the hypothesis nearest it within
 ``NEAR_M``, if any, and whether it was rejected (its reason), valid but weaker evidence (why: patchy,
@@ -17,7 +17,6 @@ episodes whose drawn condition has that value. Uses both cores.
 from __future__ import annotations
 
 import argparse
-import asyncio
 import collections
 import json
 import sys
@@ -80,44 +79,24 @@ def _outcome(rows: list[tuple[np.ndarray, str | None, str | None, bool, np.ndarr
 
 
 def _why_weak(h: Any) -> str | None:
-    """Why a valid hypothesis is weaker evidence (``Hypothesis.embedded``, in its order), short; None: it is not."""
+    """Why a valid hypothesis is weaker evidence (``Hypothesis.weakness``), in a few words; None: it is not."""
     if not h.embedded:
         return None
-    if h.face_sized:
-        return "face-sized"
-    if h.patchy:
-        return "patchy"
-    for name, fn in (("off the skin locus", h.locus_fn), ("unlike the followed hand", h.unlike_fn),
-                     ("goes on behind a nearer surface", h.behind_fn)):
-        if fn is not None and fn():
-            return name
-    why = h.embedded_fn() if h.embedded_fn is not None else None
-    return why.split(":")[0] if why else "embedded"
+    return (h.weakness or "embedded").split(" (")[0].split(":")[0]
 
 
 def episode(args: tuple[int, int, int, str]) -> tuple[int, dict[str, str], dict[str, int]]:
     seed, index, frames, sensor = args
     import cv2
 
-    from pipeline.config import apply_patch, load_config
+    from pipeline.config import load_config
     from pipeline.evaluate import positions
-    from pipeline.offline import run_offline
-    from pipeline.recording import Recording
-    from pipeline.sensors import FOCAL_SCALE, JOINED, NOISE_SCALE, degrade
     from pipeline.skin import node as skin_node
     from pipeline.skin.depth import back_project
-    from pipeline.sources.episodes import Episode
-    from pipeline.suite import ON_HAND_M, TIE_FRACTION, TIE_M
+    from pipeline.suite import ON_HAND_M, target_hands, track_episode, truth_error_m
 
     cv2.setNumThreads(1)
     cfg = load_config(ROOT / "config.yaml")
-    ep = Episode(seed, index, "vga", cfg.source.fps, FOCAL_SCALE.get(sensor, 1.0), NOISE_SCALE.get(sensor, 1.0),
-                 sensor in JOINED)
-    rendered = [ep.render(i) for i in range(frames)]
-    rng = np.random.default_rng([seed, index, 7])  # as the suite degrades them
-    rec = Recording.from_frames([degrade(f, sensor, rng) for f, _ in rendered])
-    cfg = apply_patch(cfg, {"robot": {"position_m": list(ep.robot_c)}})
-
     seen: dict[float, Any] = {}
     decide = skin_node.SkinNode._decide
 
@@ -131,30 +110,29 @@ def episode(args: tuple[int, int, int, str]) -> tuple[int, dict[str, str], dict[
 
     skin_node.SkinNode._decide = spy  # type: ignore[method-assign]
     try:
-        run = asyncio.run(run_offline(rec, cfg, ("/hand_followed",)))
+        tracked = track_episode(seed, index, frames, cfg, sensor=sensor)
     finally:
         skin_node.SkinNode._decide = decide  # type: ignore[method-assign]
-    est = positions(run.messages["/hand_followed"])
-    robot = np.asarray(ep.robot_c, dtype=np.float64)
+    est = positions(tracked.run.messages["/hand_followed"])
+    robot = np.asarray(tracked.episode.robot_c, dtype=np.float64)
+    gt = tracked.recording.hand_gt
     tally: collections.Counter[str] = collections.Counter()
-    for i, (frame, truth) in enumerate(rendered):
-        vis = np.isfinite(truth.hands).all(axis=1)
-        if not vis.any():
-            continue
-        hands = truth.hands[vis]
-        d_robot = np.linalg.norm(hands - robot, axis=1)
-        targets = hands[d_robot <= d_robot.min() + max(TIE_M, TIE_FRACTION * d_robot.min())]
+    for i, (frame, truth) in enumerate(tracked.rendered):
+        if gt is None or not np.isfinite(gt[i]).all():
+            continue  # no hand in view, as the suite counts it
         have = bool(np.isfinite(est[i]).all())
-        if have and float(np.min(np.linalg.norm(targets - est[i], axis=1))) <= ON_HAND_M:
+        if have and truth_error_m(est[i], truth.hands, robot) <= ON_HAND_M:
             tally["found"] += 1
             continue
+        hands = truth.hands[np.isfinite(truth.hands).all(axis=1)]
         published = ("nothing" if not have else
                      "the other hand" if float(np.min(np.linalg.norm(hands - est[i], axis=1))) <= ON_HAND_M else
                      "something else")
         got = seen.get(round(frame.stamp_s, 4))
-        why = "no search" if got is None else _outcome(got[0], targets, got[1], got[2], got[3], cfg.skin.depth.far_m)
+        far_m = tracked.config.skin.depth.far_m
+        why = "no search" if got is None else _outcome(got[0], target_hands(truth.hands, robot), *got[1:], far_m)
         tally[f"{published} | {why}"] += 1
-    return index, dict(ep.conditions), dict(tally)
+    return index, dict(tracked.episode.conditions), dict(tally)
 
 
 def main() -> int:
