@@ -194,6 +194,7 @@ class Hypothesis:
     # track. Asked only when the identity step needs it (``embedded_fn``, measured then).
     embedded_fn: Callable[[], str | None] | None = None  # why it is embedded (None: it is not)
     _embedded: bool | None = None
+    _weakness: str | None = None
     # The skin share of the surface at its depth in its image box (``COVER_MIN``), measured when asked.
     cover_fn: Callable[[], float] | None = None
     _patchy: bool | None = None
@@ -233,7 +234,7 @@ class Hypothesis:
                    else UNLIKE_DETAIL if self.unlike_fn is not None and self.unlike_fn()
                    else OCCLUDED_DETAIL if self.behind_fn is not None and self.behind_fn()
                    else self.embedded_fn() if self.embedded_fn is not None else None)
-            self._embedded = why is not None
+            self._embedded, self._weakness = why is not None, why
             if why is not None and self.reason is None and self.detail is None:
                 self.detail = why
         return self._embedded
@@ -241,6 +242,12 @@ class Hypothesis:
     @embedded.setter
     def embedded(self, value: bool) -> None:
         self._embedded = value
+
+    @property
+    def weakness(self) -> str | None:
+        """Why it is weaker evidence (the first of ``embedded``'s tests that holds, in words); None
+        where it is not, or where it was only set so."""
+        return self._weakness if self.embedded else None
 
 
 def principal(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -12,10 +12,12 @@ import pytest
 from pipeline.config import Config, HandConfig
 from pipeline.skin.clusters import euclidean_clusters
 from pipeline.skin.hypotheses import (
+    OCCLUDED_DETAIL,
     OPEN_AT_M,
     OPEN_FLAT_M,
     OPEN_RAMP_M,
     OPEN_WINDOW,
+    PATCHY_DETAIL,
     SLIVER_M,
     BandGrid,
     GoesOn,
@@ -56,6 +58,22 @@ def _arm_and_hand(continues_at_shoulder: bool = True) -> tuple[np.ndarray, np.nd
     v = (525 * pts[:, 1] / pts[:, 2] + 240).astype(np.int64)
     continues = (pts[:, 0] < 0.02) if continues_at_shoulder else np.zeros(len(pts), bool)
     return pts, u, v, continues
+
+
+def test_weaker_evidence_says_why_first_test_first() -> None:
+    def cand(cover: float, behind: bool) -> Hypothesis:
+        h = Hypothesis(np.arange(10), np.array([0.0, 0.0, 1.0]), 1.0, np.array([0.1, 0.07, 0.03]), 0.01, 0.02,
+                       (0, 0, 10, 10), False, False, 1)
+        h.cover_fn, h.behind_fn = (lambda: cover), (lambda: behind)
+        return h
+
+    assert cand(1.0, False).weakness is None and not cand(1.0, False).embedded
+    both = cand(0.3, True)  # patchy and going on behind a nearer surface: patchy is asked first
+    assert both.weakness == PATCHY_DETAIL and both.embedded and both.detail == PATCHY_DETAIL
+    assert cand(1.0, True).weakness == OCCLUDED_DETAIL
+    told = cand(1.0, False)
+    told.embedded = True  # set so from outside: weak, with no test to name
+    assert told.embedded and told.weakness is None
 
 
 def test_a_hand_joined_to_its_forearm_is_found_at_the_free_end() -> None:
