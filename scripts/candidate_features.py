@@ -26,8 +26,9 @@ the labelled surface nearest it, as the suite scores a wrong position):
   as ``face.head.min_width_m`` and not flat);
 - whether it was followed, whether a healthy skeleton was there, its size.
 
-``--sensor clean`` renders the episodes without sensor noise (``sensors.NOISE_SCALE``), ``--sensor
-joined`` with the arms' parts joined at the wrist and the elbow (``sensors.JOINED``).
+``--sensor NAME`` renders or degrades the episodes as ``handtrack eval --random --sensor NAME`` does
+(``suite.track_episode``: ``clean`` without sensor noise, ``joined`` with the arms' parts joined at
+the wrist and the elbow, and the rest of ``sensors.SENSORS``).
 
 Prints, per label, the percentiles of each measure and the share beyond each rule's limit (below
 it for a size or a share, above it for a colour distance): the evidence behind those constants
@@ -37,7 +38,6 @@ it for a size or a share, above it for a colour distance): the evidence behind t
 from __future__ import annotations
 
 import argparse
-import asyncio
 import json
 import sys
 from multiprocessing import Pool
@@ -83,26 +83,17 @@ def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
     seed, index, frames, sensor = args
     import cv2
 
-    from pipeline.config import apply_patch, load_config
-    from pipeline.offline import run_offline
-    from pipeline.recording import Recording
+    from pipeline.config import load_config
     from pipeline.skin import node as skin_node
     from pipeline.skin.depth import back_project
-    from pipeline.skin.hypotheses import image_across_m
-    from pipeline.sources.episodes import CLASSES, Episode
-    from pipeline.suite import landed_on
+    from pipeline.skin.hypotheses import depth_sigma_m, image_across_m, off_locus, principal
+    from pipeline.sources.episodes import CLASSES
+    from pipeline.suite import landed_on, track_episode
 
     cv2.setNumThreads(1)
     cfg = load_config(ROOT / "config.yaml")
-    from pipeline.sensors import JOINED, NOISE_SCALE
-    from pipeline.skin.hypotheses import depth_sigma_m, off_locus, principal
-
-    ep = Episode(seed, index, "vga", cfg.source.fps, noise_scale=NOISE_SCALE.get(sensor, 1.0),
-                 joined_limbs=sensor in JOINED)
-    rendered = [ep.render(i) for i in range(frames)]
-    rec = Recording.from_frames([f for f, _ in rendered])
-    cfg = apply_patch(cfg, {"robot": {"position_m": list(ep.robot_c)}})
     rows: list[dict[str, Any]] = []
+    where: list[tuple[int, np.ndarray]] = []  # each row's frame and candidate position, labelled after the run
     decide = skin_node.SkinNode._decide
 
     def true_width(p3: Any, noise: float) -> float:
@@ -117,18 +108,10 @@ def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
         out = decide(self, cfg_, frame, s, arms, pred)
         if s.skin is None:
             return out
-        truth = rendered[frame.seq][1]
         su, sv, sz = s.skin
-        hands = truth.hands[np.isfinite(truth.hands).all(axis=1)]
         for h in s.hyps:
             if h.reason is not None and h.reason != "too small":
                 continue
-            d = float(np.linalg.norm(hands - h.position, axis=1).min()) if len(hands) else np.inf
-            if d < 0.08:
-                label = "hand"
-            else:
-                c = landed_on(h.position, truth.points, truth.classes, True)
-                label = CLASSES[c] if c >= 0 else "none"
             p3 = back_project(su[h.idx], sv[h.idx], sz[h.idx], frame.K)
             stride = max(1, round(cfg_.skin.stride * frame.shape[1] / 640))
             occ = occluded_share(s.cand, s.skin, h.idx, stride) if s.cand is not None else None
@@ -144,7 +127,8 @@ def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
             hand_d = None
             if self._hand_rg is not None and h.rg_fn is not None:
                 hand_d = float(np.linalg.norm(h.rg_fn() - self._hand_rg.rg))
-            rows.append({"episode": index, "frame": frame.seq, "label": label, "reason": h.reason,
+            where.append((frame.seq, h.position.copy()))
+            rows.append({"episode": index, "frame": frame.seq, "label": None, "reason": h.reason,
                          "followed": h is out.followed, "skeleton": arms is not None,
                          # The node's own measure (``Hypothesis.cover_fn``), as the patchy rule asks it.
                          "cover": h.cover_fn() if h.cover_fn is not None else None,
@@ -160,9 +144,19 @@ def episode_rows(args: tuple[int, int, int, str]) -> list[dict[str, Any]]:
     # keep every episode's frames alive (memory grows with the episodes).
     skin_node.SkinNode._decide = spy  # type: ignore[method-assign,assignment]
     try:
-        asyncio.run(run_offline(rec, cfg, ("/hand_followed",)))
+        # Rendered, degraded by its sensor and tracked as the suite does (``suite.track_episode``).
+        tracked = track_episode(seed, index, frames, cfg, "vga", sensor)
     finally:
         skin_node.SkinNode._decide = decide  # type: ignore[method-assign]
+    for row, (seq, position) in zip(rows, where, strict=True):
+        truth = tracked.rendered[seq][1]
+        hands = truth.hands[np.isfinite(truth.hands).all(axis=1)]
+        d = float(np.linalg.norm(hands - position, axis=1).min()) if len(hands) else np.inf
+        if d < 0.08:
+            row["label"] = "hand"
+        else:
+            c = landed_on(position, truth.points, truth.classes, True)
+            row["label"] = CLASSES[c] if c >= 0 else "none"
     return rows
 
 
@@ -194,13 +188,15 @@ def summary(rows: list[dict[str, Any]]) -> str:
 
 
 def main() -> None:
+    from pipeline.sensors import SENSORS
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--episodes", type=int, default=60)
     ap.add_argument("--frames", type=int, default=90)
     ap.add_argument("--out", type=Path)
-    ap.add_argument("--sensor", default="as_rendered",
-                    help="as_rendered, clean (no sensor noise) or joined (the arms joined at wrist and elbow)")
+    ap.add_argument("--sensor", default="as_rendered", choices=sorted(SENSORS),
+                    help="as handtrack eval --random --sensor: the variant the episodes are rendered or degraded as")
     a = ap.parse_args()
     with Pool(2) as pool:
         parts = pool.map(episode_rows, [(a.seed, i, a.frames, a.sensor) for i in range(a.episodes)], chunksize=1)

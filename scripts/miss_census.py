@@ -136,11 +136,14 @@ def episode(args: tuple[int, int, int, str]) -> tuple[int, dict[str, str], dict[
 
 
 def main() -> int:
+    from pipeline.sensors import SENSORS
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seed", type=int, default=5)
     ap.add_argument("--episodes", type=int, default=200)
     ap.add_argument("--frames", type=int, default=90)
-    ap.add_argument("--sensor", default="as_rendered")
+    ap.add_argument("--sensor", default="as_rendered", choices=sorted(SENSORS),
+                    help="as handtrack eval --random --sensor (default: as_rendered)")
     ap.add_argument("--where", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--json", type=Path, help="also write the census (and each episode's) here")
     args = ap.parse_args()

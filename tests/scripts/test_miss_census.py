@@ -61,3 +61,6 @@ def test_the_census_counts_each_visible_frame_once(tmp_path: Path) -> None:
     bad = subprocess.run([sys.executable, str(ROOT / "scripts" / "miss_census.py"), "--where", "skeleton"],
                          capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "KEY=VALUE" in bad.stderr
+    odd = subprocess.run([sys.executable, str(ROOT / "scripts" / "miss_census.py"), "--sensor", "kinect9"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert odd.returncode == 2 and "invalid choice: 'kinect9'" in odd.stderr
