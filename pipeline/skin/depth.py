@@ -106,6 +106,16 @@ def covered_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> bool:
     return bool(np.count_nonzero(valid < (z - COVER_NEARER_M) * 1000.0) >= HIDDEN_FRACTION * valid.size)
 
 
+def in_image(K: np.ndarray, shape: tuple[int, int], p_m: np.ndarray) -> bool:
+    """Does the point ``p_m`` (camera frame) project inside an image of ``shape`` (rows, columns)?"""
+    z = float(p_m[2])
+    if z <= 0.1:
+        return False
+    u = float(K[0, 0]) * float(p_m[0]) / z + float(K[0, 2])
+    v = float(K[1, 1]) * float(p_m[1]) / z + float(K[1, 2])
+    return 0.0 <= u < shape[1] and 0.0 <= v < shape[0]
+
+
 def hidden_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> str | None:
     """Why the point ``p_m`` (a hand joint, camera frame) cannot be seen in this depth image, or
     None when it may be: outside the image by more than a hand's length, or hidden behind a nearer

@@ -19,7 +19,7 @@ from pipeline.skin.adaptive import ThresholdTuner
 from pipeline.skin.calibrate import PersonCalibrator, face_pixels, model_of
 from pipeline.skin.clusters import euclidean_clusters
 from pipeline.skin.colour import PersonModel, balance, person_mask, skin_mask, white_balance_gains
-from pipeline.skin.depth import back_project, covered_at, depth_candidates, hidden_at, noise_scale, pixels_at
+from pipeline.skin.depth import back_project, covered_at, depth_candidates, hidden_at, in_image, noise_scale, pixels_at
 from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, chroma, head_shape
@@ -854,10 +854,12 @@ class SkinNode:
 
     @staticmethod
     def _hidden_hands(cfg: Config, frame: Frame, joints: Joints | None, s: _Search) -> tuple[Vec3, ...]:
-        """The fresh skeleton's hand joints not seen in this frame: hidden in the depth image
-        (``depth.hidden_at``), or inside the searched region with no skin point of the search within
-        ``SEEN_SKIN_M`` of them (what lies there at the hand's depth is a sleeve, a thigh, the stub of
-        a forearm whose hand is behind the back; or the colour test missed the hand: not seen either)."""
+        """The fresh skeleton's hand joints not seen in this frame (the selector then publishes no
+        skeleton hand in their place): hidden in the depth image (``depth.hidden_at``), beyond the
+        image border (``depth.in_image``), or inside the searched region with no skin point of the
+        search within ``SEEN_SKIN_M`` of them (what lies there at the hand's depth is a sleeve, a
+        thigh, the stub of a forearm whose hand is behind the back; or the colour test missed the
+        hand: not seen either)."""
         if joints is None or not _fresh(cfg, frame, joints):
             return ()
         out = []
@@ -866,7 +868,10 @@ class SkinNode:
             if h is None:
                 continue
             p = np.asarray(h, dtype=np.float64)
-            if not _shown(s, frame, p):
+            # Its palm centre beyond the image border is not seen, whatever shows at the border beside
+            # it (the wrist, a sleeve, fingertips): published, it would be the tracker's word alone.
+            # (``_shown`` is kinder, for the identity step: skin there must still make a candidate.)
+            if not _shown(s, frame, p) or not in_image(frame.K, frame.shape, p):
                 out.append(h)
         return tuple(out)
 

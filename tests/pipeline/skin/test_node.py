@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from pipeline.config import Config, apply_patch
-from pipeline.messages import Frame
+from pipeline.messages import Frame, Joints, SkinResult
 from pipeline.skeleton import SkeletonNode
-from pipeline.skin.node import SkinNode, palm_centre
+from pipeline.skin.depth import back_project, in_image
+from pipeline.skin.node import J, SkinNode, _Search, palm_centre
 from pipeline.sources.scenes import SyntheticScene
 
 
@@ -345,3 +346,29 @@ def test_a_face_seen_from_the_side_with_no_skeleton_is_never_the_hand() -> None:
     on_face = [landed_on(np.array(res.object_m), t.points, t.classes, True) == FACE
                for _, t, res in run(ep, 90) if res.object_m is not None]
     assert not any(on_face)
+
+
+K_VGA = np.array([[525.0, 0.0, 319.5], [0.0, 525.0, 239.5], [0.0, 0.0, 1.0]])
+
+
+def _search_with_skin_at_the_right_border() -> tuple[Frame, _Search]:
+    # A wall 1 m away, and skin (a wrist, a sleeve) along the right border of the image at its depth.
+    frame = Frame(0, 0.0, np.zeros((480, 640, 3), np.uint8), np.full((480, 640), 1000, np.uint16), K_VGA)
+    v = np.arange(0, 480, 2)
+    raw = back_project(np.full(v.shape, 638), v, np.full(v.shape, 1.0), K_VGA)
+    return frame, _Search(SkinResult(0, 0.0, None), raw_skin=raw)
+
+
+def _joints(left: tuple[float, float, float], right: tuple[float, float, float]) -> Joints:
+    p = np.full((15, 3), np.nan)
+    p[J["left_hand"]], p[J["right_hand"]] = left, right
+    return Joints(0, 0.0, p)
+
+
+def test_a_skeleton_hand_beyond_the_image_border_is_not_seen() -> None:
+    frame, s = _search_with_skin_at_the_right_border()
+    inside = (0.58, 0.0, 1.0)  # 3 px inside the border, skin beside it: may be seen
+    beyond = (0.66, 0.0, 1.0)  # its palm centre 27 px (5 cm) beyond: what shows there is not it
+    assert in_image(K_VGA, (480, 640), np.array(inside)) and not in_image(K_VGA, (480, 640), np.array(beyond))
+    hidden = SkinNode._hidden_hands(Config(), frame, _joints(inside, beyond), s)
+    assert hidden == (beyond,)
