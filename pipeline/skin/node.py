@@ -871,7 +871,7 @@ class SkinNode:
             # Its palm centre beyond the image border is not seen, whatever shows at the border beside
             # it (the wrist, a sleeve, fingertips): published, it would be the tracker's word alone.
             # (``_shown`` is kinder, for the identity step: skin there must still make a candidate.)
-            if not _shown(s, frame, p) or not in_image(frame.K, frame.shape, p):
+            if not in_image(frame.K, frame.shape, p) or not _shown(s, frame, p):
                 out.append(h)
         return tuple(out)
 

@@ -105,12 +105,11 @@ def test_a_predicted_palm_is_covered_only_by_a_surface_well_in_front_of_it() -> 
     assert not covered_at(d, K, np.array([0.0, 0.0, -1.0]))
 
 
-K_IN = np.array([[525.0, 0.0, 319.5], [0.0, 525.0, 239.5], [0.0, 0.0, 1.0]])
-
 
 def test_in_image_asks_the_projection_not_the_depth() -> None:
     from pipeline.skin.depth import in_image
 
+    K_IN = np.array([[525.0, 0, 319.5], [0, 525.0, 239.5], [0, 0, 1]])
     assert in_image(K_IN, (480, 640), np.array([0.0, 0.0, 3.0]))
     assert not in_image(K_IN, (480, 640), np.array([0.0, 0.0, 0.05]))  # at or behind the camera
     assert not in_image(K_IN, (480, 640), np.array([0.0, 0.5, 1.0]))  # below the bottom border (v = 502)
