@@ -796,12 +796,15 @@ def _hidden_at_an_end(ends: Ends, goes_on: GoesOn) -> bool:
     return any(goes_on.edge[sel].mean() > CONTINUES_MAX for sel, _ in ends)
 
 
-def goes_behind(g: GoesOn) -> bool:
+def goes_behind(g: GoesOn, own: np.ndarray | None = None) -> bool:
     """Does the outline of the points of ``g`` (one candidate's, none other left out) lie next to a
-    nearer surface by more than ``OCCLUDED_MAX``?"""
+    nearer surface by more than ``OCCLUDED_MAX``? ``own``: per point, beside a part of the same limb
+    (``Hypothesis.joined``: the fingers or the forearm a depth step split off), which hides nothing."""
     if g.occluded is None:
         return False
     b = g.boundary if g.boundary is not None else np.ones(g.occluded.size, dtype=bool)
+    if own is not None:
+        b = b & ~own
     return bool(b.sum() >= 4 and float(g.occluded[b].mean()) > OCCLUDED_MAX)
 
 
@@ -1034,3 +1037,67 @@ def leads_into(hyps: Sequence[Hypothesis], pts: np.ndarray, u: np.ndarray, v: np
                 a.reason, a.detail = "leads into a hand", LEADS_DETAIL
                 b.joined = (*b.joined, a.region)
                 break
+
+
+FINGERS_DETAIL = ("in front of the hand-sized skin region it touches, one hand with it: the near end of a hand "
+                  "pointing at the camera, that region its palm")
+
+
+def _touching(a: Hypothesis, b: Hypothesis, u: np.ndarray, v: np.ndarray, gap: int) -> tuple[int, int] | None:
+    """The nearest pair of points (indices into ``a.idx`` and ``b.idx``) where ``a`` and ``b`` touch on
+    the image (within ``gap`` pixels); None where they do not."""
+    ab, bb = a.bbox, b.bbox
+    if bb[0] > ab[2] + gap or ab[0] > bb[2] + gap or bb[1] > ab[3] + gap or ab[1] > bb[3] + gap:
+        return None
+    au, av = u[a.idx].astype(np.float32), v[a.idx].astype(np.float32)
+    bu, bv = u[b.idx].astype(np.float32), v[b.idx].astype(np.float32)
+    d2 = (au[:, None] - bu[None, :]) ** 2 + (av[:, None] - bv[None, :]) ** 2
+    k = int(np.argmin(d2))
+    if float(d2.flat[k]) > gap * gap:
+        return None
+    i, j = np.unravel_index(k, d2.shape)
+    return int(i), int(j)
+
+
+def fingers_in_front(hyps: Sequence[Hypothesis], pts: np.ndarray, u: np.ndarray, v: np.ndarray, stride: int,
+                     max_len_m: float, on_hand: Callable[[np.ndarray], bool] | None = None) -> None:
+    """Reject a whole candidate that is the near end of a hand whose palm a depth step split off: a
+    hand pointing at the camera (reaching for a robot beside it) shows its fingers end-on, their
+    surface running along the line of sight, and the clustering breaks them from the palm behind.
+    Such a candidate lies over a whole candidate of another region on the image (its centroid inside
+    the other's image box), which lies behind it (at most ``LEADS_DEPTH_M`` farther where they
+    touch), and the two together are no longer than a hand (``max_len_m``): one hand, whose palm is
+    the piece behind, which records the front piece's region as its own (``joined``). Two hands, one
+    behind the other, are longer together than one; a fist (``fist_weight`` 1) is a hand whatever
+    lies behind it; a forearm running on behind a hand, away from the camera, shows beside it. One
+    a healthy skeleton hand agrees with (``on_hand``), where nothing behind does, is kept."""
+    wholes = [h for h in hyps if h.reason is None and not h.extremity and not h.cut]
+    gap = LEADS_GAP_CELLS * stride
+    for a in wholes:
+        # A fist is a hand in its own right (its forearm may run on behind it, away from the camera):
+        # fingers seen end-on are never as thick.
+        if a.reason is not None or fist_weight(a.thickness_m) >= 1.0:
+            continue
+        a_z = float(np.median(pts[a.idx, 2]))
+        a_vouched = on_hand is not None and on_hand(a.position)
+        for b in wholes:
+            if b is a or b.reason is not None or b.region == a.region:
+                continue
+            # Fingers pointing at the camera lie over their palm on the image; a forearm running on
+            # behind a hand, away from the camera, shows beside it.
+            bb = b.bbox
+            if not (bb[0] <= float(u[a.idx].mean()) <= bb[2] and bb[1] <= float(v[a.idx].mean()) <= bb[3]):
+                continue
+            pair = _touching(a, b, u, v, gap)
+            if pair is None:
+                continue
+            dz = float(pts[b.idx[pair[1]], 2] - pts[a.idx[pair[0]], 2])
+            if not (0.0 < dz <= LEADS_DEPTH_M and float(np.median(pts[b.idx, 2])) > a_z):
+                continue
+            if principal(pts[np.concatenate([a.idx, b.idx])])[0][0] > max_len_m:
+                continue
+            if a_vouched and on_hand is not None and not on_hand(b.position):
+                continue
+            a.reason, a.detail = "leads into a hand", FINGERS_DETAIL
+            b.joined = (*b.joined, a.region)
+            break

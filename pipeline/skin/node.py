@@ -25,6 +25,7 @@ from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, chroma, head_shape
 from pipeline.skin.hypotheses import (
     CUT_LONG,
+    LEADS_GAP_CELLS,
     OPEN_FLAT_M,
     UNLIKE_RG,
     BandGrid,
@@ -33,6 +34,7 @@ from pipeline.skin.hypotheses import (
     OpenOrFist,
     attached_points,
     beyond_locus,
+    fingers_in_front,
     goes_behind,
     hypotheses,
     leads_into,
@@ -229,8 +231,17 @@ def _unlike(rg_fn: Callable[[], np.ndarray], hand: HandColour) -> bool:
     return dist(rg_fn(), hand.rg) > hand.limit()
 
 
-def _goes_behind(continues: Callable[[np.ndarray], GoesOn], idx: np.ndarray) -> bool:
-    return goes_behind(continues(idx))
+def _goes_behind(continues: Callable[[np.ndarray], GoesOn], hy: Hypothesis, su: np.ndarray, sv: np.ndarray,
+                 labels: np.ndarray, gap: int) -> bool:
+    """``goes_behind`` of ``hy``, asked when needed (after ``leads_into`` and ``fingers_in_front``
+    joined their pieces to it): its outline beside its own joined limb is left out."""
+    g = continues(hy.idx)
+    if not hy.joined:
+        return goes_behind(g)
+    own = np.flatnonzero(np.isin(labels, hy.joined))
+    du = su[hy.idx].astype(np.float32)[:, None] - su[own].astype(np.float32)[None, :]
+    dv = sv[hy.idx].astype(np.float32)[:, None] - sv[own].astype(np.float32)[None, :]
+    return goes_behind(g, (du * du + dv * dv).min(axis=1) <= gap * gap)
 
 
 def _off_locus(rg_fn: Callable[[], np.ndarray]) -> bool:
@@ -631,10 +642,12 @@ class SkinNode:
             if known is not None and known.settled:
                 hy.unlike_fn = partial(_unlike, hy.rg_fn, known)
             # Its own points only, so that its own region's nearer parts (a torso) count as occluders.
-            hy.behind_fn = partial(_goes_behind, continues, hy.idx)
+            hy.behind_fn = partial(_goes_behind, continues, hy, su, sv, cl.labels, LEADS_GAP_CELLS * stride)
             hy.face_sized = bool(hy.size[1] >= cfg.face.head.min_width_m and hy.thickness_m >= OPEN_FLAT_M)
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
-        leads_into(hyps, pts, su, sv, cl, stride, None if arms is None else partial(_vouches, arms, hyps))
+        vouched = None if arms is None else partial(_vouches, arms, hyps)
+        leads_into(hyps, pts, su, sv, cl, stride, vouched)
+        fingers_in_front(hyps, pts, su, sv, stride, cfg.hand.max_size_m, vouched)
 
         def covered(p: np.ndarray) -> bool:
             px = pixel(p)

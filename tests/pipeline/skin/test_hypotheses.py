@@ -12,6 +12,7 @@ import pytest
 from pipeline.config import Config, HandConfig
 from pipeline.skin.clusters import euclidean_clusters
 from pipeline.skin.hypotheses import (
+    FINGERS_DETAIL,
     OCCLUDED_DETAIL,
     OPEN_AT_M,
     OPEN_FLAT_M,
@@ -25,6 +26,7 @@ from pipeline.skin.hypotheses import (
     OpenOrFist,
     attached_points,
     depth_sigma_m,
+    fingers_in_front,
     fist_weight,
     goes_behind,
     hypotheses,
@@ -803,3 +805,81 @@ def test_the_corner_of_a_box_is_no_hand_and_a_fist_reaching_from_a_board_still_i
     hyps = hypotheses(pts, u, v, cl, lambda i: np.zeros(i.size, bool), (480, 640), CFG, 0.0)
     fists = [h for h in hyps if h.reason is None and h.position[0] > 0.3]
     assert fists and abs(fists[0].position[0] - 0.37) < 0.06, [(h.reason, h.detail, h.position) for h in hyps]
+
+
+def _pointing_hand(back_m: float, back_len_m: float = 0.08, thick_m: float = 0.0,
+                   shift_m: float = 0.0) -> tuple[list[Hypothesis], np.ndarray, np.ndarray, np.ndarray]:
+    """A hand pointing at the camera, as the suite renders one reaching for the robot: the palm (a
+    ``back_len_m`` x 6 cm patch at 1.22 m) and, in front of it and over it on the image, the fingers
+    seen end-on, running along the line of sight from 1.17 m towards the camera; ``back_m`` moves the
+    palm farther, ``shift_m`` to the left; ``thick_m`` makes the front piece that thick (a fist). A
+    depth step splits them into two regions."""
+    rng = np.random.default_rng(5)
+    palm = np.column_stack([rng.uniform(0.0, back_len_m, 900), rng.uniform(0.0, 0.06, 900),
+                            1.22 + back_m + rng.normal(0, 0.002, 900)])
+    fx = rng.uniform(0.01, 0.07, 700)  # a surface slanting away along the line of sight: thin, as fingers are
+    fingers = np.column_stack([fx, rng.uniform(0.0, 0.05, 700), 1.11 + (fx - 0.01) + rng.normal(0, 0.002, 700)])
+    fingers[:, 2] -= rng.uniform(0.0, thick_m, 700)
+    palm[:, 0] -= shift_m
+    pts = np.vstack([palm, fingers]).astype(np.float32)
+    u = (525 * pts[:, 0] / pts[:, 2] + 320).astype(np.int64)
+    v = (525 * pts[:, 1] / pts[:, 2] + 240).astype(np.int64)
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    assert cl.count == 2
+    free = np.zeros(pts.shape[0], dtype=bool)
+    hyps = hypotheses(pts, u, v, cl, lambda i: free[i], (480, 640), CFG, 0.0)
+    return hyps, pts, u, v
+
+
+def test_the_fingers_of_a_hand_pointing_at_the_camera_lead_into_its_palm() -> None:
+    # Suite seed 2 episode 99: an open hand reaching for the robot beside the camera broke into its
+    # fingers (7 cm) and its palm (8 cm) 10 cm behind them; the fingers were followed, 10.5 cm in
+    # front of the palm centre, for 37 frames.
+    hyps, pts, u, v = _pointing_hand(0.0)
+    assert sum(h.reason is None for h in hyps) == 2
+    fingers_in_front(hyps, pts, u, v, 4, CFG.max_size_m)
+    front = min(hyps, key=lambda h: h.surface_z)
+    back = max(hyps, key=lambda h: h.surface_z)
+    assert front.reason == "leads into a hand" and front.detail == FINGERS_DETAIL
+    assert back.reason is None and back.joined == (front.region,)
+    # Controls: a palm 30 cm farther is another thing behind the hand; one making more than a hand
+    # with the front piece (22 cm together) is a second hand or an arm; a fist in front (as thick as
+    # one) is a hand in its own right; a piece beside the front one's centroid on the image (a
+    # forearm running on behind a hand) is not its palm: the front piece stands.
+    for back_m, back_len, thick, shift in ((0.3, 0.08, 0.0, 0.0), (0.0, 0.22, 0.0, 0.0), (0.0, 0.08, 0.06, 0.0),
+                                           (0.0, 0.08, 0.0, 0.09)):
+        hyps, pts, u, v = _pointing_hand(back_m, back_len, thick, shift)
+        fingers_in_front(hyps, pts, u, v, 4, CFG.max_size_m)
+        assert min(hyps, key=lambda h: h.surface_z).reason is None, (back_m, back_len)
+    # A healthy skeleton hand on the front piece alone keeps it.
+    hyps, pts, u, v = _pointing_hand(0.0)
+    front = min(hyps, key=lambda h: h.surface_z)
+    fingers_in_front(hyps, pts, u, v, 4, CFG.max_size_m, lambda p: bool(np.allclose(p, front.position)))
+    assert front.reason is None
+
+
+def test_a_palm_beside_its_own_fingers_does_not_go_on_behind_them() -> None:
+    # A palm (region 0, image columns 100-119) whose left edge lies beside its own fingers (region 1,
+    # columns 92-99, nearer): with the fingers' region joined to it that edge hides nothing; not
+    # joined, or with a nearer thing beside its right edge too, it goes on behind a nearer surface.
+    from pipeline.skin.node import _goes_behind
+
+    cu, cv = np.meshgrid(np.arange(100, 120), np.arange(50, 70))
+    fu, fv = np.meshgrid(np.arange(92, 100), np.arange(50, 70))
+    u = np.concatenate([cu.ravel(), fu.ravel()])
+    v = np.concatenate([cv.ravel(), fv.ravel()])
+    labels = np.concatenate([np.zeros(cu.size, np.int32), np.ones(fu.size, np.int32)])
+    palm = Hypothesis(np.arange(cu.size), np.array([0.0, 0.0, 1.2]), 1.2, np.array([0.08, 0.06, 0.02]), 0.01,
+                      0.02, (100, 50, 119, 69), False, False, 0)
+    pu = u[palm.idx]
+    outline = (pu == 100) | (pu == 119) | (v[palm.idx] == 50) | (v[palm.idx] == 69)
+    n = palm.idx.size
+
+    def goes_on(occluded: np.ndarray) -> Callable[[np.ndarray], GoesOn]:
+        return lambda i: GoesOn(np.zeros(n, bool), np.zeros(n, bool), np.zeros((n, 2), np.float32), outline, occluded)
+
+    left = outline & (pu == 100)
+    assert _goes_behind(goes_on(left), palm, u, v, labels, 8)
+    palm.joined = (1,)
+    assert not _goes_behind(goes_on(left), palm, u, v, labels, 8)
+    assert _goes_behind(goes_on(left | (outline & (pu == 119))), palm, u, v, labels, 8)
