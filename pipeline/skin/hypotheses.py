@@ -1072,30 +1072,33 @@ def fingers_in_front(hyps: Sequence[Hypothesis], pts: np.ndarray, u: np.ndarray,
     lies behind it; a forearm running on behind a hand, away from the camera, shows beside it. One
     a healthy skeleton hand agrees with (``on_hand``), where nothing behind does, is kept."""
     wholes = [h for h in hyps if h.reason is None and not h.extremity and not h.cut]
+    if len(wholes) < 2:
+        return
     gap = LEADS_GAP_CELLS * stride
     for a in wholes:
         # A fist is a hand in its own right (its forearm may run on behind it, away from the camera):
         # fingers seen end-on are never as thick.
         if a.reason is not None or fist_weight(a.thickness_m) >= 1.0:
             continue
-        a_z = float(np.median(pts[a.idx, 2]))
-        a_vouched = on_hand is not None and on_hand(a.position)
+        au, av = float(u[a.idx].mean()), float(v[a.idx].mean())
+        a_vouched: bool | None = None  # asked once, when a piece behind is found
         for b in wholes:
-            if b is a or b.reason is not None or b.region == a.region:
-                continue
             # Fingers pointing at the camera lie over their palm on the image; a forearm running on
             # behind a hand, away from the camera, shows beside it.
             bb = b.bbox
-            if not (bb[0] <= float(u[a.idx].mean()) <= bb[2] and bb[1] <= float(v[a.idx].mean()) <= bb[3]):
+            if (b is a or b.reason is not None or b.region == a.region
+                    or not (bb[0] <= au <= bb[2] and bb[1] <= av <= bb[3])):
                 continue
             pair = _touching(a, b, u, v, gap)
             if pair is None:
                 continue
             dz = float(pts[b.idx[pair[1]], 2] - pts[a.idx[pair[0]], 2])
-            if not (0.0 < dz <= LEADS_DEPTH_M and float(np.median(pts[b.idx, 2])) > a_z):
+            if not (0.0 < dz <= LEADS_DEPTH_M and b.surface_z > a.surface_z):
                 continue
             if principal(pts[np.concatenate([a.idx, b.idx])])[0][0] > max_len_m:
                 continue
+            if a_vouched is None:
+                a_vouched = on_hand is not None and on_hand(a.position)
             if a_vouched and on_hand is not None and not on_hand(b.position):
                 continue
             a.reason, a.detail = "leads into a hand", FINGERS_DETAIL

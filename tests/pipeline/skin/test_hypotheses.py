@@ -856,30 +856,3 @@ def test_the_fingers_of_a_hand_pointing_at_the_camera_lead_into_its_palm() -> No
     front = min(hyps, key=lambda h: h.surface_z)
     fingers_in_front(hyps, pts, u, v, 4, CFG.max_size_m, lambda p: bool(np.allclose(p, front.position)))
     assert front.reason is None
-
-
-def test_a_palm_beside_its_own_fingers_does_not_go_on_behind_them() -> None:
-    # A palm (region 0, image columns 100-119) whose left edge lies beside its own fingers (region 1,
-    # columns 92-99, nearer): with the fingers' region joined to it that edge hides nothing; not
-    # joined, or with a nearer thing beside its right edge too, it goes on behind a nearer surface.
-    from pipeline.skin.node import _goes_behind
-
-    cu, cv = np.meshgrid(np.arange(100, 120), np.arange(50, 70))
-    fu, fv = np.meshgrid(np.arange(92, 100), np.arange(50, 70))
-    u = np.concatenate([cu.ravel(), fu.ravel()])
-    v = np.concatenate([cv.ravel(), fv.ravel()])
-    labels = np.concatenate([np.zeros(cu.size, np.int32), np.ones(fu.size, np.int32)])
-    palm = Hypothesis(np.arange(cu.size), np.array([0.0, 0.0, 1.2]), 1.2, np.array([0.08, 0.06, 0.02]), 0.01,
-                      0.02, (100, 50, 119, 69), False, False, 0)
-    pu = u[palm.idx]
-    outline = (pu == 100) | (pu == 119) | (v[palm.idx] == 50) | (v[palm.idx] == 69)
-    n = palm.idx.size
-
-    def goes_on(occluded: np.ndarray) -> Callable[[np.ndarray], GoesOn]:
-        return lambda i: GoesOn(np.zeros(n, bool), np.zeros(n, bool), np.zeros((n, 2), np.float32), outline, occluded)
-
-    left = outline & (pu == 100)
-    assert _goes_behind(goes_on(left), palm, u, v, labels, 8)
-    palm.joined = (1,)
-    assert not _goes_behind(goes_on(left), palm, u, v, labels, 8)
-    assert _goes_behind(goes_on(left | (outline & (pu == 119))), palm, u, v, labels, 8)

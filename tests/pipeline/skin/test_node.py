@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -9,7 +10,8 @@ from pipeline.config import Config, apply_patch
 from pipeline.messages import Frame, Joints, SkinResult
 from pipeline.skeleton import SkeletonNode
 from pipeline.skin.depth import back_project, in_image
-from pipeline.skin.node import J, SkinNode, _Search, palm_centre
+from pipeline.skin.hypotheses import GoesOn, Hypothesis
+from pipeline.skin.node import J, SkinNode, _goes_behind, _Search, palm_centre
 from pipeline.sources.scenes import SyntheticScene
 
 
@@ -372,3 +374,28 @@ def test_a_skeleton_hand_beyond_the_image_border_is_not_seen() -> None:
     assert in_image(K_VGA, (480, 640), np.array(inside)) and not in_image(K_VGA, (480, 640), np.array(beyond))
     hidden = SkinNode._hidden_hands(Config(), frame, _joints(inside, beyond), s)
     assert hidden == (beyond,)
+
+
+def test_a_palm_beside_its_own_fingers_does_not_go_on_behind_them() -> None:
+    # A palm (region 0, image columns 100-119) whose left edge lies beside its own fingers (region 1,
+    # columns 92-99, nearer): with the fingers' region joined to it that edge hides nothing; not
+    # joined, or with a nearer thing beside its right edge too, it goes on behind a nearer surface.
+    cu, cv = np.meshgrid(np.arange(100, 120), np.arange(50, 70))
+    fu, fv = np.meshgrid(np.arange(92, 100), np.arange(50, 70))
+    u = np.concatenate([cu.ravel(), fu.ravel()])
+    v = np.concatenate([cv.ravel(), fv.ravel()])
+    labels = np.concatenate([np.zeros(cu.size, np.int32), np.ones(fu.size, np.int32)])
+    palm = Hypothesis(np.arange(cu.size), np.array([0.0, 0.0, 1.2]), 1.2, np.array([0.08, 0.06, 0.02]), 0.01,
+                      0.02, (100, 50, 119, 69), False, False, 0)
+    pu = u[palm.idx]
+    outline = (pu == 100) | (pu == 119) | (v[palm.idx] == 50) | (v[palm.idx] == 69)
+    n = palm.idx.size
+
+    def goes_on(occluded: np.ndarray) -> Callable[[np.ndarray], GoesOn]:
+        return lambda i: GoesOn(np.zeros(n, bool), np.zeros(n, bool), np.zeros((n, 2), np.float32), outline, occluded)
+
+    left = outline & (pu == 100)
+    assert _goes_behind(goes_on(left), palm, u, v, labels, 8)
+    palm.joined = (1,)
+    assert not _goes_behind(goes_on(left), palm, u, v, labels, 8)
+    assert _goes_behind(goes_on(left | (outline & (pu == 119))), palm, u, v, labels, 8)
