@@ -25,7 +25,6 @@ from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, chroma, head_shape
 from pipeline.skin.hypotheses import (
     CUT_LONG,
-    LEADS_GAP_CELLS,
     OPEN_FLAT_M,
     UNLIKE_RG,
     BandGrid,
@@ -231,17 +230,13 @@ def _unlike(rg_fn: Callable[[], np.ndarray], hand: HandColour) -> bool:
     return dist(rg_fn(), hand.rg) > hand.limit()
 
 
-def _goes_behind(continues: Callable[[np.ndarray], GoesOn], hy: Hypothesis, su: np.ndarray, sv: np.ndarray,
-                 labels: np.ndarray, gap: int) -> bool:
+def _goes_behind(continues: Callable[[np.ndarray], GoesOn], hy: Hypothesis, labels: np.ndarray) -> bool:
     """``goes_behind`` of ``hy``, asked when needed (after ``leads_into`` and ``fingers_in_front``
-    joined their pieces to it): its outline beside its own joined limb is left out."""
-    g = continues(hy.idx)
+    joined their pieces to it): with its joined limb, the one hand it is (its fingers or its forearm
+    in front of it hide nothing of it)."""
     if not hy.joined:
-        return goes_behind(g)
-    own = np.flatnonzero(np.isin(labels, hy.joined))
-    du = su[hy.idx].astype(np.float32)[:, None] - su[own].astype(np.float32)[None, :]
-    dv = sv[hy.idx].astype(np.float32)[:, None] - sv[own].astype(np.float32)[None, :]
-    return goes_behind(g, (du * du + dv * dv).min(axis=1) <= gap * gap)
+        return goes_behind(continues(hy.idx))
+    return goes_behind(continues(np.concatenate([hy.idx, np.flatnonzero(np.isin(labels, hy.joined))])))
 
 
 def _off_locus(rg_fn: Callable[[], np.ndarray]) -> bool:
@@ -642,7 +637,7 @@ class SkinNode:
             if known is not None and known.settled:
                 hy.unlike_fn = partial(_unlike, hy.rg_fn, known)
             # Its own points only, so that its own region's nearer parts (a torso) count as occluders.
-            hy.behind_fn = partial(_goes_behind, continues, hy, su, sv, cl.labels, LEADS_GAP_CELLS * stride)
+            hy.behind_fn = partial(_goes_behind, continues, hy, cl.labels)
             hy.face_sized = bool(hy.size[1] >= cfg.face.head.min_width_m and hy.thickness_m >= OPEN_FLAT_M)
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
         vouched = None if arms is None else partial(_vouches, arms, hyps)

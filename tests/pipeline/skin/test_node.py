@@ -1,7 +1,6 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -10,7 +9,7 @@ from pipeline.config import Config, apply_patch
 from pipeline.messages import Frame, Joints, SkinResult
 from pipeline.skeleton import SkeletonNode
 from pipeline.skin.depth import back_project, in_image
-from pipeline.skin.hypotheses import GoesOn, Hypothesis
+from pipeline.skin.hypotheses import BandGrid, GoesOn, Hypothesis, attached_points
 from pipeline.skin.node import J, SkinNode, _goes_behind, _Search, palm_centre
 from pipeline.sources.scenes import SyntheticScene
 
@@ -377,25 +376,23 @@ def test_a_skeleton_hand_beyond_the_image_border_is_not_seen() -> None:
 
 
 def test_a_palm_beside_its_own_fingers_does_not_go_on_behind_them() -> None:
-    # A palm (region 0, image columns 100-119) whose left edge lies beside its own fingers (region 1,
-    # columns 92-99, nearer): with the fingers' region joined to it that edge hides nothing; not
-    # joined, or with a nearer thing beside its right edge too, it goes on behind a nearer surface.
+    # A palm (region 0, 20 x 20 px at 1.55 m) whose left edge lies beside its own fingers (region 1,
+    # 8 px wide, 10 cm nearer): not joined, it is a thing going on behind a nearer surface; with the
+    # fingers' region joined to it (``fingers_in_front``), the two are one hand, which does not.
     cu, cv = np.meshgrid(np.arange(100, 120), np.arange(50, 70))
     fu, fv = np.meshgrid(np.arange(92, 100), np.arange(50, 70))
     u = np.concatenate([cu.ravel(), fu.ravel()])
     v = np.concatenate([cv.ravel(), fv.ravel()])
+    z = np.concatenate([np.full(cu.size, 1.55), np.full(fu.size, 1.45)]).astype(np.float32)
     labels = np.concatenate([np.zeros(cu.size, np.int32), np.ones(fu.size, np.int32)])
-    palm = Hypothesis(np.arange(cu.size), np.array([0.0, 0.0, 1.2]), 1.2, np.array([0.08, 0.06, 0.02]), 0.01,
+    grid = BandGrid.of(u, v, z, np.ones(u.size, dtype=bool), (480, 640), 1)
+
+    def continues(idx: np.ndarray) -> GoesOn:
+        same, hidden, off, outline = attached_points(u[idx], v[idx], z[idx], grid)
+        return GoesOn(hidden, same, off, outline, hidden)
+
+    palm = Hypothesis(np.arange(cu.size), np.array([0.0, 0.0, 1.575]), 1.55, np.array([0.08, 0.06, 0.02]), 0.01,
                       0.02, (100, 50, 119, 69), False, False, 0)
-    pu = u[palm.idx]
-    outline = (pu == 100) | (pu == 119) | (v[palm.idx] == 50) | (v[palm.idx] == 69)
-    n = palm.idx.size
-
-    def goes_on(occluded: np.ndarray) -> Callable[[np.ndarray], GoesOn]:
-        return lambda i: GoesOn(np.zeros(n, bool), np.zeros(n, bool), np.zeros((n, 2), np.float32), outline, occluded)
-
-    left = outline & (pu == 100)
-    assert _goes_behind(goes_on(left), palm, u, v, labels, 8)
+    assert _goes_behind(continues, palm, labels)
     palm.joined = (1,)
-    assert not _goes_behind(goes_on(left), palm, u, v, labels, 8)
-    assert _goes_behind(goes_on(left | (outline & (pu == 119))), palm, u, v, labels, 8)
+    assert not _goes_behind(continues, palm, labels)
