@@ -39,7 +39,11 @@ A skin region (a Euclidean cluster of skin points) is not yet a hand:
 - a flat candidate less than ``SLIVER_M`` across on the image is a sliver of a surface seen at a
   grazing angle (a box's top), too small for a hand however long it is in depth;
 - where a healthy skeleton puts a hand that no candidate stands for, the region reaching it is split
-  there (``skeleton_splits``): the hand merged with a skin-coloured sleeve or thigh.
+  there (``skeleton_splits``): the hand merged with a skin-coloured sleeve or thigh;
+- a forearm whose tip leads into a hand-sized region just beyond it (``leads_into``), and the
+  fingers of a hand pointing at the camera lying over their palm just behind them
+  (``fingers_in_front``), are not the hand: a depth step split them from it, and the hand records
+  them as its own limb (``joined``: its own nearer part, which hides nothing of it).
 
 Assumptions, stated where they are used: an adult hand (4-24 cm long, at most 17 cm wide), the
 Kinect-class depth noise model (standard deviation 1.2 mm + 1.9 mm x (z - 0.4 m)^2, Nguyen et al.
@@ -796,15 +800,12 @@ def _hidden_at_an_end(ends: Ends, goes_on: GoesOn) -> bool:
     return any(goes_on.edge[sel].mean() > CONTINUES_MAX for sel, _ in ends)
 
 
-def goes_behind(g: GoesOn, own: np.ndarray | None = None) -> bool:
-    """Does the outline of the points of ``g`` (one candidate's, none other left out) lie next to a
-    nearer surface by more than ``OCCLUDED_MAX``? ``own``: per point, beside a part of the same limb
-    (``Hypothesis.joined``: the fingers or the forearm a depth step split off), which hides nothing."""
+def goes_behind(g: GoesOn) -> bool:
+    """Does the outline of the points of ``g`` (one candidate's, with its joined limb: none other
+    left out) lie next to a nearer surface by more than ``OCCLUDED_MAX``?"""
     if g.occluded is None:
         return False
     b = g.boundary if g.boundary is not None else np.ones(g.occluded.size, dtype=bool)
-    if own is not None:
-        b = b & ~own
     return bool(b.sum() >= 4 and float(g.occluded[b].mean()) > OCCLUDED_MAX)
 
 

@@ -636,7 +636,8 @@ class SkinNode:
                 hy.locus_fn = partial(_off_locus, hy.rg_fn)
             if known is not None and known.settled:
                 hy.unlike_fn = partial(_unlike, hy.rg_fn, known)
-            # Its own points only, so that its own region's nearer parts (a torso) count as occluders.
+            # Its own points only (with its joined limb's: one hand), so that its own region's nearer
+            # parts (a torso) count as occluders.
             hy.behind_fn = partial(_goes_behind, continues, hy, cl.labels)
             hy.face_sized = bool(hy.size[1] >= cfg.face.head.min_width_m and hy.thickness_m >= OPEN_FLAT_M)
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
