@@ -106,14 +106,20 @@ def covered_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> bool:
     return bool(np.count_nonzero(valid < (z - COVER_NEARER_M) * 1000.0) >= HIDDEN_FRACTION * valid.size)
 
 
-def in_image(K: np.ndarray, shape: tuple[int, int], p_m: np.ndarray) -> bool:
-    """Does the point ``p_m`` (camera frame) project inside an image of ``shape`` (rows, columns)?"""
+def project(K: np.ndarray, p_m: np.ndarray) -> tuple[float, float] | None:
+    """Where the point ``p_m`` (camera frame) falls on the image, (u, v) in pixels; None for a point
+    at or behind the camera (10 cm or nearer)."""
     z = float(p_m[2])
     if z <= 0.1:
-        return False
-    u = float(K[0, 0]) * float(p_m[0]) / z + float(K[0, 2])
-    v = float(K[1, 1]) * float(p_m[1]) / z + float(K[1, 2])
-    return 0.0 <= u < shape[1] and 0.0 <= v < shape[0]
+        return None
+    return (float(K[0, 0]) * float(p_m[0]) / z + float(K[0, 2]),
+            float(K[1, 1]) * float(p_m[1]) / z + float(K[1, 2]))
+
+
+def in_image(K: np.ndarray, shape: tuple[int, int], p_m: np.ndarray) -> bool:
+    """Does the point ``p_m`` (camera frame) project inside an image of ``shape`` (rows, columns)?"""
+    px = project(K, p_m)
+    return px is not None and 0.0 <= px[0] < shape[1] and 0.0 <= px[1] < shape[0]
 
 
 def hidden_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> str | None:

@@ -995,6 +995,22 @@ LEADS_DEPTH_M = 0.12  # ... and its nearest part no nearer than the tip and at m
 LEADS_DETAIL = "its tip leads into a hand-sized skin region just beyond it: that is the hand, this the forearm"
 
 
+def _touching(a: Hypothesis, b: Hypothesis, u: np.ndarray, v: np.ndarray, gap: int) -> tuple[int, int] | None:
+    """The nearest pair of points (indices into ``a.idx`` and ``b.idx``) where ``a`` and ``b`` touch on
+    the image (within ``gap`` pixels); None where they do not."""
+    ab, bb = a.bbox, b.bbox
+    if bb[0] > ab[2] + gap or ab[0] > bb[2] + gap or bb[1] > ab[3] + gap or ab[1] > bb[3] + gap:
+        return None
+    au, av = u[a.idx].astype(np.float32), v[a.idx].astype(np.float32)
+    bu, bv = u[b.idx].astype(np.float32), v[b.idx].astype(np.float32)
+    d2 = (au[:, None] - bu[None, :]) ** 2 + (av[:, None] - bv[None, :]) ** 2
+    k = int(np.argmin(d2))
+    if float(d2.flat[k]) > gap * gap:
+        return None
+    i, j = np.unravel_index(k, d2.shape)
+    return int(i), int(j)
+
+
 def leads_into(hyps: Sequence[Hypothesis], pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
                stride: int, on_hand: Callable[[np.ndarray], bool] | None = None) -> None:
     """Reject an extremity whose tip leads, in the image, into a whole hand-sized candidate of another
@@ -1019,19 +1035,15 @@ def leads_into(hyps: Sequence[Hypothesis], pts: np.ndarray, u: np.ndarray, v: np
         for b in wholes:
             if b.region == a.region:
                 continue
-            bb, ab = b.bbox, a.bbox
-            if bb[0] > ab[2] + gap or ab[0] > bb[2] + gap or bb[1] > ab[3] + gap or ab[1] > bb[3] + gap:
+            pair = _touching(a, b, u, v, gap)
+            if pair is None:
                 continue
             bu, bv = u[b.idx].astype(np.float32), v[b.idx].astype(np.float32)
-            d2 = (au[:, None] - bu[None, :]) ** 2 + (av[:, None] - bv[None, :]) ** 2
-            if float(d2.min()) > gap * gap:
-                continue
             step = np.array([bu.mean() - au.mean(), bv.mean() - av.mean()])
             n = float(np.linalg.norm(step))
             if n == 0 or float(step @ out_uv) / n < LEADS_COS:
                 continue
-            i, j = np.unravel_index(int(np.argmin(d2)), d2.shape)
-            dz = float(pts[b.idx[j], 2] - pts[a.idx[i], 2])
+            dz = float(pts[b.idx[pair[1]], 2] - pts[a.idx[pair[0]], 2])
             if a_vouched and on_hand is not None and not on_hand(b.position):
                 continue
             if -0.02 <= dz <= LEADS_DEPTH_M and float(np.median(pts[b.idx, 2])) >= a_z:
@@ -1042,22 +1054,6 @@ def leads_into(hyps: Sequence[Hypothesis], pts: np.ndarray, u: np.ndarray, v: np
 
 FINGERS_DETAIL = ("in front of the hand-sized skin region it touches, one hand with it: the near end of a hand "
                   "pointing at the camera, that region its palm")
-
-
-def _touching(a: Hypothesis, b: Hypothesis, u: np.ndarray, v: np.ndarray, gap: int) -> tuple[int, int] | None:
-    """The nearest pair of points (indices into ``a.idx`` and ``b.idx``) where ``a`` and ``b`` touch on
-    the image (within ``gap`` pixels); None where they do not."""
-    ab, bb = a.bbox, b.bbox
-    if bb[0] > ab[2] + gap or ab[0] > bb[2] + gap or bb[1] > ab[3] + gap or ab[1] > bb[3] + gap:
-        return None
-    au, av = u[a.idx].astype(np.float32), v[a.idx].astype(np.float32)
-    bu, bv = u[b.idx].astype(np.float32), v[b.idx].astype(np.float32)
-    d2 = (au[:, None] - bu[None, :]) ** 2 + (av[:, None] - bv[None, :]) ** 2
-    k = int(np.argmin(d2))
-    if float(d2.flat[k]) > gap * gap:
-        return None
-    i, j = np.unravel_index(k, d2.shape)
-    return int(i), int(j)
 
 
 def fingers_in_front(hyps: Sequence[Hypothesis], pts: np.ndarray, u: np.ndarray, v: np.ndarray, stride: int,

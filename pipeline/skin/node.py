@@ -19,7 +19,16 @@ from pipeline.skin.adaptive import ThresholdTuner
 from pipeline.skin.calibrate import PersonCalibrator, face_pixels, model_of
 from pipeline.skin.clusters import euclidean_clusters
 from pipeline.skin.colour import PersonModel, balance, person_mask, skin_mask, white_balance_gains
-from pipeline.skin.depth import back_project, covered_at, depth_candidates, hidden_at, in_image, noise_scale, pixels_at
+from pipeline.skin.depth import (
+    back_project,
+    covered_at,
+    depth_candidates,
+    hidden_at,
+    in_image,
+    noise_scale,
+    pixels_at,
+    project,
+)
 from pipeline.skin.face import outside_head
 from pipeline.skin.facedetect import FaceBoxes
 from pipeline.skin.head import HeadTracks, chroma, head_shape
@@ -499,16 +508,10 @@ class SkinNode:
 
         u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
 
-        def pixel(p: np.ndarray) -> tuple[float, float] | None:
-            """Where a camera-frame point falls on the image (None: behind or at the camera)."""
-            if p[2] <= 0.1:
-                return None
-            return frame.K[0, 0] * p[0] / p[2] + frame.K[0, 2], frame.K[1, 1] * p[1] / p[2] + frame.K[1, 2]
-
         def inside(p: np.ndarray, r: float) -> bool:
             if roi is None:
                 return True
-            px = pixel(p)
+            px = project(frame.K, p)
             if px is None:
                 return False
             pu, pv = px
@@ -646,7 +649,7 @@ class SkinNode:
         fingers_in_front(hyps, pts, su, sv, stride, cfg.hand.max_size_m, vouched)
 
         def covered(p: np.ndarray) -> bool:
-            px = pixel(p)
+            px = project(frame.K, p)
             return px is not None and bool(u0 <= px[0] < u1 and v0 <= px[1] < v1)
 
         return _Search(SkinResult(frame.seq, frame.stamp_s, None, roi_px=roi, searched_px=searched,
