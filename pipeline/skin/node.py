@@ -262,6 +262,12 @@ def _unlike_every_face(rg: np.ndarray, faces: list[np.ndarray]) -> bool:
     return all(dist(rg, f) > UNLIKE_FACE_RG for f in faces)
 
 
+def _like_a_face(hand: HandColour, faces: list[np.ndarray]) -> bool:
+    """Is a face seen within half the hand colour's limit of it (the margin within which a followed
+    hand teaches the colour)?"""
+    return any(dist(hand.rg, f) <= 0.5 * hand.limit() for f in faces)
+
+
 def _cast_fallback(sc: SkinConfig) -> bool:
     """Does the configuration ask for the cast fallback (and leave it something to do)?"""
     return sc.cast_fallback and sc.depth_first and sc.white_balance == "none"
@@ -808,8 +814,7 @@ class SkinNode:
         self._since_full = 0 if s.result.roi_px is None else self._since_full + 1
         if s.followed is not None and not s.followed.cut:
             self._whole_len = (self.identity.followed_id, float(s.followed.size[0]))
-        if any(h.reason == "patchy" for h in s.hyps):
-            self._hand_rg = None  # what was followed is let go as clothing: its colour is no hand's
+        self._forget_clothing_colour(s.hyps)
         self._learn_hand_colour(frame, s.followed)
 
         res = s.result
@@ -832,6 +837,16 @@ class SkinNode:
         hidden = self._hidden_hands(cfg, frame, joints, s) if res.object_m is None else ()
         return dataclasses.replace(res, filtered_m=filtered, covariance_m2=cov, velocity_m_s=vel, searched_px=searched,
                                    hidden_hands_m=hidden, cast_off=self._cast(cfg), depth_noise=round(self._noise, 3))
+
+    def _forget_clothing_colour(self, hyps: list[Hypothesis]) -> None:
+        """What was followed and is let go as clothing (patchy) leaves its colour behind: it is no
+        hand's. Unless a face seen now has that colour, as closely as a followed hand must match it to
+        teach it (``_like_a_face``): then it is this person's skin, the hand gone patchy in a dim light
+        or at the border, and the memory keeps another person's hand, a shade off, from taking the
+        track next (suite seed 3 episode 65)."""
+        if any(h.reason == "patchy" for h in hyps) and not (
+                self._hand_rg is not None and _like_a_face(self._hand_rg, self._face_rgs)):
+            self._hand_rg = None
 
     def _learn_hand_colour(self, frame: Frame, hyp: Hypothesis | None) -> None:
         """Remember the followed hand's colour: its mean and its spread from frame to frame. It is

@@ -322,6 +322,33 @@ def test_a_hand_colour_unlike_every_face_seen_is_not_learnt() -> None:
     assert node._hand_rg is not None  # a hand like a face seen is learnt
 
 
+def test_a_hand_let_go_as_clothing_keeps_its_colour_only_where_a_face_seen_has_it() -> None:
+    """A followed hand let go as patchy (clothing) leaves its colour behind: it is no hand's. A face
+    seen now with that colour says it is this person's skin: kept, so that another person's hand a
+    shade off stays unlike it. No face, or only a face a shade off (another person's), forgets it."""
+    from pipeline.skin.head import chroma
+    from pipeline.skin.hypotheses import Hypothesis
+    from pipeline.skin.node import HAND_RG_SETTLE, HandColour, _unlike
+
+    skin, other = np.array([[150, 100, 80]] * 9, np.uint8), np.array([[165, 100, 75]] * 9, np.uint8)
+    patchy = Hypothesis(np.arange(3), np.zeros(3), 1.0, np.zeros(3), 0.0, 0.0, (0, 0, 1, 1), False, False, 0)
+    patchy.reason = "patchy"
+    memory = HandColour(chroma(skin), 0.0, 1.0, HAND_RG_SETTLE)
+    assert _unlike(lambda: chroma(other), memory)  # the other person's skin is a shade off this hand's
+
+    def left(faces: list[np.ndarray], hyps: list[Hypothesis]) -> HandColour | None:
+        node = SkinNode()
+        node._hand_rg, node._face_rgs = memory, faces
+        node._forget_clothing_colour(hyps)
+        return node._hand_rg
+
+    assert left([chroma(skin)], [patchy]) is memory
+    assert left([chroma(other), chroma(skin)], [patchy]) is memory
+    assert left([], [patchy]) is None
+    assert left([chroma(other)], [patchy]) is None
+    assert left([], []) is memory  # nothing let go: nothing forgotten
+
+
 def test_a_face_off_the_skin_locus_switches_the_locus_off() -> None:
     """A face seen off the locus says this light or this camera puts skin off it: the locus then makes
     no candidate weak. Faces on it, or none seen, leave it judging."""
