@@ -194,6 +194,9 @@ class Hypothesis:
     # the verdict on what is later seen inside it (``identity.Limb``).
     limb: bool = False
     joined: tuple[int, ...] = ()  # regions of the limb that leads into it (``leads_into``): one limb with it
+    # A tip's: how wide its region is just behind it (``Tip.width_behind_m``; None: not a tip, 0: not
+    # measured, too little behind it). The identity step prefers the tip narrowest behind (a wrist).
+    width_behind_m: float | None = None
     # Its outline is a surface at its depth or nearer: it may go on being followed, never start a
     # track. Asked only when the identity step needs it (``embedded_fn``, measured then).
     embedded_fn: Callable[[], str | None] | None = None  # why it is embedded (None: it is not)
@@ -910,6 +913,7 @@ def hypotheses(pts: np.ndarray, u: np.ndarray, v: np.ndarray, cl: Clusters,
                     hyp.position = hyp.open_position + w * (hyp.fist_position - hyp.open_position)
             hyp.embedded_fn = _embedded_fn(g, np.flatnonzero(in_tip))
             hyp.cover_fn = cover_of(sel)
+            hyp.width_behind_m = tip.width_behind_m
             if hyp.reason is None and tip.width_behind_m > cfg.limb_width_m:
                 # The edge of a surface, not the end of a limb.
                 hyp.reason, hyp.detail = "too big", f"{100 * tip.width_behind_m:.0f} cm wide behind its tip"

@@ -13,7 +13,9 @@ The followed hand is a Kalman track (``track.HandTrack``). Each frame:
    hand is still within the followed track's gate: then the followed hand may only be hidden, by
    the robot's arm or an object, and the other waits as many searches as a new hand needs).
    With no followed hand at all, a candidate seen ``hand.acquire_frames`` frames in a row, or one
-   that a healthy skeleton hand agrees with, is taken up.
+   that a healthy skeleton hand agrees with, is taken up. Of several tips of one skin region only
+   the one narrowest behind its tip may start or take over a track (``end_verdicts``: a hand at the
+   end of its forearm, not the elbow or a shirt's corner).
 
 So an object or another person that shows up far from the followed hand has to earn it over several
 frames and can never take over in a one-frame jump; what a healthy skeleton put away from both arms
@@ -108,6 +110,10 @@ class Denial:
 # the box, the tip of a larger region (a free end) and one a healthy skeleton hand agrees with are
 # not held by it.
 LIMB_INSIDE = 0.8
+# Two voxels of the default clustering grid (``skin.cluster.voxel_m``, 1.5 cm): a tip's width behind
+# it is measured on voxel centroids, each edge to within a voxel (the node passes its own grid's).
+WIDTH_RESOLUTION_M = 0.03
+WIDER_END_DETAIL = "an end of a skin region that another of its ends is narrower behind (an elbow, a shirt's corner)"
 LIMB_DETAIL = "inside a limb seen whole a moment ago with no hand end in sight: a piece of it"
 
 
@@ -152,6 +158,32 @@ class Limb:
         return inter > 0 and inter >= LIMB_INSIDE * _area_px(h.bbox)
 
 
+def end_verdicts(valid: Sequence[Hypothesis], skeleton_hands: Sequence[np.ndarray],
+                 resolution_m: float = WIDTH_RESOLUTION_M) -> dict[int, bool]:
+    """Which ends of a skin region are not its hand, by the width of the region just behind each tip
+    (``Hypothesis.width_behind_m``): the hand is the end of a forearm, the narrowest part of a limb,
+    not the elbow at the forearm's other end (the upper arm or a sleeve goes on behind it) nor a
+    corner of a skin-coloured shirt (the torso behind it). Per tip id of ``valid``: True, a wider end
+    (another tip of its region is narrower behind by more than ``resolution_m``, what the voxel grid
+    the widths are measured on resolves); False, the narrow end (another is wider by that much);
+    absent, undecided (one measured tip, or widths within the resolution). A tip a healthy skeleton
+    hand agrees with is never a wider end."""
+    widths: dict[int, list[float]] = {}
+    for h in valid:
+        if h.width_behind_m is not None and h.width_behind_m > 0.0:
+            widths.setdefault(h.region, []).append(h.width_behind_m)
+    out: dict[int, bool] = {}
+    for h in valid:
+        w = h.width_behind_m
+        if w is None or w <= 0.0 or len(widths[h.region]) < 2:
+            continue
+        if w > min(widths[h.region]) + resolution_m and not _agrees(h, skeleton_hands):
+            out[id(h)] = True
+        elif w < max(widths[h.region]) - resolution_m:
+            out[id(h)] = False
+    return out
+
+
 def track_gate(prediction: tuple[np.ndarray, np.ndarray], cfg: HandConfig) -> float:
     """The followed track's gate: ``hand.gate_m`` plus three predicted standard deviations."""
     return cfg.gate_m + 3.0 * float(np.sqrt(max(float(np.linalg.eigvalsh(prediction[1]).max()), 0.0)))
@@ -179,6 +211,7 @@ class Tentative:
     denied: bool = False  # last seen as what a healthy skeleton said is no hand (``Denial``)
     whole: int = 0  # frames it was seen whole (not cut by the image border or the depth band)
     strong: int = 0  # frames in a row it was seen as strong evidence (not ``Hypothesis.embedded``)
+    wider: bool = False  # last judged a wider end of its skin region (``end_verdicts``)
 
     def update(self, position_m: np.ndarray, t: float) -> None:
         self.position_m, self.last_t, self.hits = position_m.copy(), t, self.hits + 1
@@ -288,14 +321,16 @@ class HandIdentity:
     def choose(self, t: float, hyps: Sequence[Hypothesis], prediction: tuple[np.ndarray, np.ndarray] | None,
                robot_m: np.ndarray, skeleton_hands: Sequence[np.ndarray], covered: object, cfg: HandConfig,
                lost_after_s: float, hidden: Callable[[np.ndarray], bool] | None = None,
-               shown: Callable[[np.ndarray], bool] | None = None) -> Hypothesis | None:
+               shown: Callable[[np.ndarray], bool] | None = None,
+               resolution_m: float = WIDTH_RESOLUTION_M) -> Hypothesis | None:
         """The followed hand among the valid ``hyps`` of this frame (None: not seen this frame).
 
         ``prediction`` is the followed track's (position, covariance) at ``t`` (None: no track);
         ``covered(p)`` says whether this frame's search covered position ``p``; ``hidden(p)`` whether
         a nearer surface covers it in this frame's depth image (None: never asked); ``shown(p)``
         whether a healthy skeleton's hand joint ``p`` is seen in this frame (skin at it, not hidden;
-        None: never asked, as if not). Every hypothesis
+        None: never asked, as if not); ``resolution_m`` the least difference in width behind a tip
+        that tells a region's ends apart (``end_verdicts``). Every hypothesis
         gets its ``track`` and ``confirmed``; the one returned is the followed hand."""
         valid = [h for h in hyps if h.reason is None]
         self.switched = False
@@ -363,6 +398,7 @@ class HandIdentity:
         if not skeleton_hands:  # a healthy skeleton judges afresh what it sees now
             self._moved_denied(t, others, denied)
         free = dict(self.tentative)
+        ends = end_verdicts(valid, skeleton_hands, resolution_m)
         for h in sorted(others, key=lambda x: dist(x.position, robot_m)):
             best: Tentative | None = None
             best_d = TENTATIVE_GATE_M
@@ -378,6 +414,13 @@ class HandIdentity:
                 best.update(h.position, t)
             best.seen_now = True
             best.whole += 0 if h.cut else 1
+            # A wider end of its region (an elbow, a shirt's corner) never starts or takes over a track,
+            # and stays one until seen as its region's narrow end: widths behind a tip are noisy frame
+            # to frame, the verdict is changed only by one the voxel grid resolves.
+            best.wider = ends.get(id(h), best.wider)
+            if best.wider and not _agrees(h, skeleton_hands) and id(h) not in denied:
+                denied.add(id(h))
+                h.detail = h.detail or WIDER_END_DETAIL
             best.strong = 0 if h.embedded else best.strong + 1
             best.denied = id(h) in denied
             h.track = best.id

@@ -677,7 +677,7 @@ class SkinNode:
         hidden = partial(covered_at, frame.depth_mm, frame.K)
         chosen = self.identity.choose(frame.stamp_s, s.hyps, pred, robot, arms.hands if arms is not None else [],
                                       s.covered, cfg.hand, cfg.track.lost_after_s, hidden,
-                                      partial(_shown, s, frame))
+                                      partial(_shown, s, frame), 2 * cfg.skin.cluster.voxel_m)
         if chosen is not None:
             chosen.position = self.shape.place(frame.stamp_s, self.identity.followed_id, chosen)
         cands = self._candidates(cfg, s.hyps, chosen, robot)

@@ -89,6 +89,21 @@ def test_a_hand_joined_to_its_forearm_is_found_at_the_free_end() -> None:
     assert all(h.position[0] > 0.2 for h in hyps)  # the sleeve end is no candidate at all
 
 
+def test_a_tip_records_how_wide_its_region_is_behind_it() -> None:
+    """The identity step tells a region's ends apart by it (``identity.end_verdicts``): behind the
+    fist lies the forearm, 8 cm across; a whole candidate is no tip and has none."""
+    pts, u, v, continues = _arm_and_hand()
+    cl = euclidean_clusters(pts, 0.015, 0.03, 30, 100_000)
+    tips = [h for h in hypotheses(pts, u, v, cl, lambda i: continues[i], (480, 640), CFG, 0.0) if h.extremity]
+    fist = min(tips, key=lambda h: abs(h.position[0] - 0.37))
+    assert fist.width_behind_m is not None and 0.05 <= fist.width_behind_m <= 0.10
+    hand = pts[pts[:, 0] > 0.35]
+    whole = hypotheses(hand, u[pts[:, 0] > 0.35], v[pts[:, 0] > 0.35],
+                       euclidean_clusters(hand, 0.015, 0.03, 30, 100_000), lambda i: np.zeros(len(i), bool),
+                       (480, 640), CFG, 0.0)
+    assert whole and all(h.width_behind_m is None for h in whole)
+
+
 def test_a_hand_is_found_among_the_tips_of_a_region_with_five_more() -> None:
     """A person joined into one region by a skin-coloured shirt, with an object touching them: five
     limbs or corners stick out from the middle farther than the forearm with the fist does (found

@@ -525,3 +525,51 @@ def test_a_nearer_candidate_no_skeleton_hand_agrees_with_never_takes_over_from_o
     assert run(other_hand) == other_hand
     assert run(forearm, both=False) == forearm
 
+
+
+def tip(p: tuple[float, float, float], region: int, width_behind_m: float) -> Hypothesis:
+    """A tip of skin region ``region`` with ``width_behind_m`` of it just behind the tip."""
+    h = hyp(p, region)
+    h.extremity, h.width_behind_m = True, width_behind_m
+    return h
+
+
+def test_of_a_regions_tips_only_the_one_narrowest_behind_is_taken_up() -> None:
+    """A bare forearm is one skin region with two ends: the hand, with the wrist behind it (5 cm),
+    and the elbow, the upper arm or a sleeve behind it (10 cm). With no followed hand, the elbow is
+    nearer the robot but the hand is taken up, and the elbow stays a wider end while its width is
+    within the grid's resolution of the hand's (a noisy frame), until seen as the narrow end. A tip
+    a healthy skeleton hand agrees with, or one with nothing measured behind it, is never held back,
+    and tips of different regions are not compared."""
+    from pipeline.skin.identity import WIDER_END_DETAIL, WIDTH_RESOLUTION_M, end_verdicts
+
+    hand, elbow = (0.0, 0.0, 1.5), (0.1, 0.15, 1.3)
+    assert np.linalg.norm(np.subtract(elbow, ROBOT)) < np.linalg.norm(np.subtract(hand, ROBOT))
+    ident = HandIdentity()
+    pred = None
+    for k, elbow_w in enumerate([0.10, 0.10, 0.06, 0.06, 0.06, 0.06]):
+        hyps = [tip(hand, 7, 0.05), tip(elbow, 7, elbow_w)]
+        got = ident.choose(k * 0.033, hyps, pred, ROBOT, [], everywhere, CFG, 0.5)
+        if k == 0:
+            assert got is None
+            continue
+        assert got is not None and np.allclose(got.position, hand)
+        assert hyps[1].detail == WIDER_END_DETAIL and not hyps[1].confirmed
+        pred = (got.position, COV)
+    # Seen as the narrow end (the hand's end now wider by more than the resolution): no longer held back.
+    hyps = [tip(hand, 7, 0.05 + 2 * WIDTH_RESOLUTION_M), tip(elbow, 7, 0.05)]
+    ident.choose(0.3, hyps, pred, ROBOT, [], everywhere, CFG, 0.5)
+    assert hyps[1].detail is None
+    # The verdicts, and their controls.
+    a, b = tip(hand, 7, 0.05), tip(elbow, 7, 0.10)
+    assert end_verdicts([a, b], []) == {id(a): False, id(b): True}
+    assert end_verdicts([a, b], [np.asarray(elbow)]) == {id(a): False}  # the skeleton's hand is there
+    assert end_verdicts([tip(hand, 7, 0.05), tip(elbow, 8, 0.10)], []) == {}  # two regions
+    assert end_verdicts([tip(hand, 7, 0.05), tip(elbow, 7, 0.07)], []) == {}  # within the resolution
+    assert end_verdicts([tip(hand, 7, 0.0), tip(elbow, 7, 0.10)], []) == {}  # nothing measured
+    assert end_verdicts([hyp(hand, 7), tip(elbow, 7, 0.10)], []) == {}  # a whole candidate: no tip
+    # Without widths (the code before the rule), the elbow nearer the robot is taken up.
+    plain = HandIdentity()
+    for k in range(2):
+        got = plain.choose(k * 0.033, [hyp(hand, 7), hyp(elbow, 7)], None, ROBOT, [], everywhere, CFG, 0.5)
+    assert got is not None and np.allclose(got.position, elbow)
