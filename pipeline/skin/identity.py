@@ -416,8 +416,9 @@ class HandIdentity:
             best.whole += 0 if h.cut else 1
             # A wider end of its region (an elbow, a shirt's corner) never starts or takes over a track,
             # and stays one until seen as its region's narrow end: widths behind a tip are noisy frame
-            # to frame, the verdict is changed only by one the voxel grid resolves.
-            best.wider = ends.get(id(h), best.wider)
+            # to frame, the verdict is changed only by one the voxel grid resolves. Seen as no tip (a
+            # region of its own), it is no end of anything.
+            best.wider = ends.get(id(h), best.wider) if h.width_behind_m is not None else False
             if best.wider and not _agrees(h, skeleton_hands) and id(h) not in denied:
                 denied.add(id(h))
                 h.detail = h.detail or WIDER_END_DETAIL

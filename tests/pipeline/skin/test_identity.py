@@ -556,9 +556,14 @@ def test_of_a_regions_tips_only_the_one_narrowest_behind_is_taken_up() -> None:
         assert got is not None and np.allclose(got.position, hand)
         assert hyps[1].detail == WIDER_END_DETAIL and not hyps[1].confirmed
         pred = (got.position, COV)
-    # Seen as the narrow end (the hand's end now wider by more than the resolution): no longer held back.
+    # Seen as the narrow end (the hand's end now wider by more than the resolution), or as a region of
+    # its own (no end of anything), it is no longer held back.
     hyps = [tip(hand, 7, 0.05 + 2 * WIDTH_RESOLUTION_M), tip(elbow, 7, 0.05)]
     ident.choose(0.3, hyps, pred, ROBOT, [], everywhere, CFG, 0.5)
+    assert hyps[1].detail is None
+    ident.choose(0.333, [tip(hand, 7, 0.05), tip(elbow, 7, 0.10)], pred, ROBOT, [], everywhere, CFG, 0.5)
+    hyps = [tip(hand, 7, 0.05), hyp(elbow, 9)]
+    ident.choose(0.367, hyps, pred, ROBOT, [], everywhere, CFG, 0.5)
     assert hyps[1].detail is None
     # The verdicts, and their controls.
     a, b = tip(hand, 7, 0.05), tip(elbow, 7, 0.10)
