@@ -195,7 +195,8 @@ class Hypothesis:
     limb: bool = False
     joined: tuple[int, ...] = ()  # regions of the limb that leads into it (``leads_into``): one limb with it
     # A tip's: how wide its region is just behind it (``Tip.width_behind_m``; None: not a tip, 0: not
-    # measured, too little behind it). The identity step prefers the tip narrowest behind (a wrist).
+    # measured, too little behind it). The identity step holds back a region's wider ends by it
+    # (``identity.end_verdicts``: an elbow, a shirt's corner; the hand ends in a wrist).
     width_behind_m: float | None = None
     # Its outline is a surface at its depth or nearer: it may go on being followed, never start a
     # track. Asked only when the identity step needs it (``embedded_fn``, measured then).
