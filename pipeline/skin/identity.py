@@ -414,18 +414,18 @@ class HandIdentity:
                 best.update(h.position, t)
             best.seen_now = True
             best.whole += 0 if h.cut else 1
+            agree = _agrees(h, skeleton_hands)
             # A wider end of its region (an elbow, a shirt's corner) never starts or takes over a track,
             # and stays one until seen as its region's narrow end: widths behind a tip are noisy frame
             # to frame, the verdict is changed only by one the voxel grid resolves. Seen as no tip (a
             # region of its own), it is no end of anything.
             best.wider = ends.get(id(h), best.wider) if h.width_behind_m is not None else False
-            if best.wider and not _agrees(h, skeleton_hands) and id(h) not in denied:
+            if best.wider and not agree and id(h) not in denied:
                 denied.add(id(h))
                 h.detail = h.detail or WIDER_END_DETAIL
             best.strong = 0 if h.embedded else best.strong + 1
             best.denied = id(h) in denied
             h.track = best.id
-            agree = _agrees(h, skeleton_hands)
             # Embedded in a same-depth surface (a shirt's shade fold, a palm flat on the chest), only
             # a healthy skeleton hand can vouch for it: it never earns the hand by persistence, nor
             # does one that is weak in every other frame (only frames in a row as strong evidence

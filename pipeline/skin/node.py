@@ -234,6 +234,11 @@ class HandColour:
         that is larger (a sensor or a light that moves it more)."""
         return max(UNLIKE_RG, UNLIKE_SPREAD * float(np.sqrt(self.var)))
 
+    def near(self, d2: float) -> bool:
+        """Is a colour ``d2`` (squared distance) from it within half the limit: near enough to teach
+        it, or (a face's) to vouch for it?"""
+        return d2 <= (0.5 * self.limit()) ** 2
+
 
 def _unlike(rg_fn: Callable[[], np.ndarray], hand: HandColour) -> bool:
     return dist(rg_fn(), hand.rg) > hand.limit()
@@ -263,9 +268,9 @@ def _unlike_every_face(rg: np.ndarray, faces: list[np.ndarray]) -> bool:
 
 
 def _like_a_face(hand: HandColour, faces: list[np.ndarray]) -> bool:
-    """Is a face seen within half the hand colour's limit of it (the margin within which a followed
+    """Is a face seen near the hand colour (``HandColour.near``: the margin within which a followed
     hand teaches the colour)?"""
-    return any(dist(hand.rg, f) <= 0.5 * hand.limit() for f in faces)
+    return any(hand.near(float(np.dot(f - hand.rg, f - hand.rg))) for f in faces)
 
 
 def _cast_fallback(sc: SkinConfig) -> bool:
@@ -863,7 +868,7 @@ class SkinNode:
         old = self._hand_rg
         fresh = old is not None and old.fresh(frame.stamp_s)
         d2 = float(np.dot(rg - old.rg, rg - old.rg)) if old is not None else 0.0
-        near = old is not None and d2 <= (0.5 * old.limit()) ** 2
+        near = old is not None and old.near(d2)
         if old is None or not fresh or not old.settled:
             if hyp.embedded:
                 return
