@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["dist", "matrix_to_quat", "quat_to_matrix"]
+__all__ = ["dist", "matrix_to_quat", "median", "quat_to_matrix"]
 
 
 def dist(a: Any, b: Any) -> float:
@@ -17,6 +17,26 @@ def dist(a: Any, b: Any) -> float:
     d = np.subtract(a, b)
     s = d.dot(d)
     return math.sqrt(s) if d.dtype == np.float64 else float(np.sqrt(s))
+
+
+def median(a: np.ndarray) -> Any:
+    """``np.median(a, axis=0)`` for an array without NaN (a candidate's points, one coordinate of
+    them, chromaticities), the same number to the bit: one partition, then the middle element or the
+    mean of the two middle ones in the dtype numpy's median computes it in (float64 for integers).
+    Without median's generic wrapping and NaN check it costs about a third: the hypotheses take a few
+    of these a frame, each of a few hundred points."""
+    n = a.shape[0]
+    if n == 0:
+        return np.median(a, axis=0)  # numpy's own answer (NaN, with its warning)
+    h = n // 2
+    if n % 2:
+        mid = np.partition(a, h, axis=0)[h]
+        return mid.astype(np.float64) if a.dtype.kind in "biu" else mid
+    part = np.partition(a, (h - 1, h), axis=0)
+    lo, hi = part[h - 1], part[h]
+    if a.dtype.kind in "biu":
+        lo, hi = lo.astype(np.float64), hi.astype(np.float64)
+    return (lo + hi) / 2
 
 
 def quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:

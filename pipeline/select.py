@@ -16,6 +16,7 @@ from collections import deque
 import numpy as np
 
 from pipeline.config import JOINT_NAMES, Config
+from pipeline.geometry import median
 from pipeline.messages import HandPose, HandSource, Joints, SkinResult, Vec3
 
 LEFT_HAND = JOINT_NAMES.index("left_hand")
@@ -60,7 +61,7 @@ def fuse(window: list[Vec3], outlier_m: float) -> Vec3 | None:
     if not window:
         return None
     pts = np.asarray(window, dtype=np.float64)
-    med = np.median(pts, axis=0)
+    med = median(pts)
     keep = np.linalg.norm(pts - med, axis=1) <= outlier_m
     if not keep.any():
         return None

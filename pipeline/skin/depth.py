@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pipeline.geometry import median
+
 
 def depth_candidates(
     depth_mm: np.ndarray, near_m: float, far_m: float, stride: int = 1,
@@ -145,7 +147,7 @@ def hidden_at(depth_mm: np.ndarray, K: np.ndarray, p_m: np.ndarray) -> str | Non
     nearer = valid < (z - HIDDEN_MARGIN_M) * 1000.0
     if np.count_nonzero(nearer) < HIDDEN_FRACTION * valid.size:
         return None
-    gap = z - float(np.median(valid[nearer])) / 1000.0
+    gap = z - float(median(valid[nearer])) / 1000.0
     return f"behind a surface {gap * 100:.0f} cm nearer"
 
 

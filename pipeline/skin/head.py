@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 
 from pipeline.config import HeadFinderConfig
-from pipeline.geometry import dist
+from pipeline.geometry import dist, median
 from pipeline.messages import Vec3
 
 SAME_HEAD_M = 0.25
@@ -38,7 +38,7 @@ def chroma(rgb: np.ndarray) -> np.ndarray:
     colour without its brightness, so that shading and the light's strength leave it alone."""
     c = rgb.astype(np.float32)
     s = c.sum(axis=1) + np.float32(1.0)
-    return np.median(c[:, :2] / s[:, None], axis=0).astype(np.float64)
+    return median(c[:, :2] / s[:, None]).astype(np.float64)
 
 
 @dataclass

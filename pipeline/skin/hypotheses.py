@@ -64,7 +64,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from pipeline.config import HandConfig
-from pipeline.geometry import dist
+from pipeline.geometry import dist, median
 from pipeline.skin.clusters import Clusters
 from pipeline.skin.depth import KINECT_SIGMA_A_M, KINECT_SIGMA_B_M, KINECT_SIGMA_Z0_M
 
@@ -665,7 +665,7 @@ def open_palm_surface(p: np.ndarray, body_m: np.ndarray) -> np.ndarray | None:
     if p.shape[0] < 3:
         return None
     q = p.astype(np.float64)
-    med = np.median(q, axis=0)
+    med = median(q)
     axis = principal(q)[1][:, 0]
     if float((body_m - med) @ axis) < 0:
         axis = -axis  # along the hand towards the wrist
@@ -737,7 +737,7 @@ def _hypothesis(idx: np.ndarray, pts: np.ndarray, u: np.ndarray, v: np.ndarray, 
                 band_m: tuple[float, float] = (0.0, np.inf), noise: float = 1.0) -> Hypothesis:
     p = pts[idx]
     size, _, sd = principal(p)
-    surface = np.median(p, axis=0).astype(np.float64)
+    surface = median(p).astype(np.float64)
     cu, cv = u[idx], v[idx]
     h, w = shape
     b = cfg.border_px
@@ -1035,7 +1035,7 @@ def leads_into(hyps: Sequence[Hypothesis], pts: np.ndarray, u: np.ndarray, v: np
         tip = pts[a.idx].astype(np.float64).mean(axis=0)
         out_uv = image_direction(tip, tip - body)
         au, av = u[a.idx].astype(np.float32), v[a.idx].astype(np.float32)
-        a_z = float(np.median(pts[a.idx, 2]))
+        a_z = float(median(pts[a.idx, 2]))
         a_vouched = on_hand is not None and on_hand(a.position)
         for b in wholes:
             if b.region == a.region:
@@ -1051,7 +1051,7 @@ def leads_into(hyps: Sequence[Hypothesis], pts: np.ndarray, u: np.ndarray, v: np
             dz = float(pts[b.idx[pair[1]], 2] - pts[a.idx[pair[0]], 2])
             if a_vouched and on_hand is not None and not on_hand(b.position):
                 continue
-            if -0.02 <= dz <= LEADS_DEPTH_M and float(np.median(pts[b.idx, 2])) >= a_z:
+            if -0.02 <= dz <= LEADS_DEPTH_M and float(median(pts[b.idx, 2])) >= a_z:
                 a.reason, a.detail = "leads into a hand", LEADS_DETAIL
                 b.joined = (*b.joined, a.region)
                 break

@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 
 from pipeline.config import JOINT_NAMES, Config, SkinConfig
-from pipeline.geometry import dist
+from pipeline.geometry import dist, median
 from pipeline.messages import Candidate, Frame, Joints, SkinResult, Vec3, vec3
 from pipeline.select import FrozenJoints
 from pipeline.skin.adaptive import ThresholdTuner
@@ -741,7 +741,7 @@ class SkinNode:
                     hyp.reason, hyp.head = "face", True
                     hyp.detail = (f"head-shaped: {100 * shape.face_w_m:.0f} cm wide, shoulders "
                                   f"{100 * (shape.shoulders_w_m or 0):.0f} cm below")
-                    centre = palm_centre(np.median(pts[hyp.idx], axis=0).astype(np.float64), HEAD_BEHIND_FACE_M)
+                    centre = palm_centre(median(pts[hyp.idx]).astype(np.float64), HEAD_BEHIND_FACE_M)
                     self.heads.update(centre, frame.stamp_s, "shape")
                     continue
             if hyp.reason is not None:
