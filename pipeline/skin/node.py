@@ -838,8 +838,9 @@ class SkinNode:
             vel = vec3(self.track.velocity())
             cov = tuple(float(x) for x in self.track.covariance().ravel())
         self.waiting_reason = res.reason if res.object_m is None else None
-        # Read only where no skin hand was found: not looked for otherwise.
-        hidden = self._hidden_hands(cfg, frame, joints, s) if res.object_m is None else ()
+        # Every hand joint where no skin hand was found; else only those the selector weighs against
+        # the skin hand (nearer the robot than it by the switch distance): the others are not asked.
+        hidden = self._hidden_hands(cfg, frame, joints, s, res.object_m)
         return dataclasses.replace(res, filtered_m=filtered, covariance_m2=cov, velocity_m_s=vel, searched_px=searched,
                                    hidden_hands_m=hidden, cast_off=self._cast(cfg), depth_noise=round(self._noise, 3))
 
@@ -885,19 +886,24 @@ class SkinNode:
                                    (1 - HAND_RG_RATE) * old.var + HAND_RG_RATE * d2, frame.stamp_s, old.frames + 1)
 
     @staticmethod
-    def _hidden_hands(cfg: Config, frame: Frame, joints: Joints | None, s: _Search) -> tuple[Vec3, ...]:
+    def _hidden_hands(cfg: Config, frame: Frame, joints: Joints | None, s: _Search,
+                      skin_m: Vec3 | None = None) -> tuple[Vec3, ...]:
         """The fresh skeleton's hand joints not seen in this frame (the selector then publishes no
-        skeleton hand in their place): hidden in the depth image (``depth.hidden_at``), beyond the
-        image border (``depth.in_image``), or inside the searched region with no skin point of the
-        search within ``SEEN_SKIN_M`` of them (what lies there at the hand's depth is a sleeve, a
-        thigh, the stub of a forearm whose hand is behind the back; or the colour test missed the
-        hand: not seen either)."""
+        skeleton hand in their place, and does not hold one against the skin hand): hidden in the
+        depth image (``depth.hidden_at``), beyond the image border (``depth.in_image``), or inside
+        the searched region with no skin point of the search within ``SEEN_SKIN_M`` of them (what
+        lies there at the hand's depth is a sleeve, a thigh, the stub of a forearm whose hand is
+        behind the back; or the colour test missed the hand: not seen either). With a skin hand
+        ``skin_m``, only the joints nearer the robot than it by ``selector.switch_distance_m`` are
+        asked (``select.nearer_other_hand``)."""
         if joints is None or not _fresh(cfg, frame, joints):
             return ()
+        robot = np.asarray(cfg.robot.camera_position_m)
+        limit = None if skin_m is None else dist(np.asarray(skin_m), robot) - cfg.selector.switch_distance_m
         out = []
         for j in HANDS:
             h = joints.get(j)
-            if h is None:
+            if h is None or (limit is not None and dist(np.asarray(h), robot) >= limit):
                 continue
             p = np.asarray(h, dtype=np.float64)
             # Its palm centre beyond the image border is not seen, whatever shows at the border beside

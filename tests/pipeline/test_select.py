@@ -222,3 +222,46 @@ def test_a_skeleton_hand_that_jitters_does_not_replace_the_skin_hand_it_agrees_w
         noisy = tuple(np.array([0.3, 0.1, 1.2]) + rng.normal(0, 0.03, 3).clip(-0.05, 0.05))
         p = node.process(off, skin(i, i / 30), joints(i, i / 30, left=noisy))
     assert p.source == "skeleton"
+
+
+def test_the_skin_hand_is_not_published_where_a_healthy_skeleton_offers_the_other_hand() -> None:
+    """The skin follows the resting hand (the skeleton agrees with it), while the skeleton's other
+    hand reaches 30 cm nearer the robot where the skin finds no hand (behind a box): publishing the
+    resting hand would send the robot to the wrong hand, so no position, and the reason. Where the
+    other hand is not nearer by more than the switch distance, frozen, or jittering, nothing changes."""
+    cfg = Config()
+    robot = cfg.robot.camera_position_m
+    rest = (0.3, 0.1, 1.2)
+    d_rest = float(np.linalg.norm(np.subtract(rest, robot)))
+    towards = np.subtract(robot, rest) / d_rest
+    reach = tuple(float(v) for v in np.add(rest, 0.3 * towards) + np.array([0.15, 0.0, 0.0]))
+    assert float(np.linalg.norm(np.subtract(reach, robot))) < d_rest - 0.1
+    p = SelectorNode().process(cfg, skin(0, 0.0, rest), joints(left=rest, right=reach))
+    assert p.position_m is None and p.state == "tracking" and "nearer the robot" in str(p.reason)
+    assert p.skeleton_m == rest  # the skeleton hand of the skin hand's arm, as before
+    # The skin branch sees nothing of that hand (hidden in depth, outside the image, no skin at it):
+    # the tracker's word alone is no hand offered, and the skin hand stands.
+    import dataclasses
+
+    unseen = dataclasses.replace(skin(0, 0.0, rest), hidden_hands_m=(reach,))
+    p = SelectorNode().process(cfg, unseen, joints(left=rest, right=reach))
+    assert p.position_m == rest and p.source == "skeleton"
+    # The next frame finds no skin hand: the resting hand's joint, which agrees with the last skin
+    # hand, is not published in its place either.
+    node = SelectorNode()
+    node.process(cfg, skin(0, 0.0, rest), joints(left=rest, right=reach))
+    p = node.process(cfg, skin(1, 0.033, None), joints(1, 0.033, left=rest, right=reach))
+    assert p.position_m is None and p.state == "tracking"
+    beside = tuple(float(v) for v in np.add(rest, 0.05 * towards) + np.array([0.2, 0.0, 0.0]))
+    p = SelectorNode().process(cfg, skin(0, 0.0, rest), joints(left=rest, right=beside))
+    assert p.position_m == rest and p.source == "skeleton"
+    # A tracker whose joint disagrees with the skin hand by more than the switch distance vouches
+    # for nothing: the skin hand is published (prox).
+    off = (0.3, 0.1, 1.45)
+    p = SelectorNode().process(cfg, skin(0, 0.0, rest), joints(left=off, right=reach))
+    assert p.position_m == rest and p.source == "skin"
+    # Frozen: the other joint repeated exactly for frozen_frames frames counts as missing.
+    node = SelectorNode()
+    for k in range(cfg.selector.frozen_frames):
+        p = node.process(cfg, skin(k, k / 30, rest), joints(k, k / 30, left=(0.3, 0.1 + 0.001 * k, 1.2), right=reach))
+    assert p.position_m is not None
