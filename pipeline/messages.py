@@ -118,10 +118,11 @@ class SkinResult:
     searched_px: int = 0  # pixels the depth band was taken from
     removed_clusters: int = 0  # candidates rejected (face, flat, too big, ...)
     heads_m: tuple[Vec3, ...] = ()  # every head removed from the skin points this frame
-    # In a frame without a skin hand, the skeleton hand joints that cannot be seen: the depth image
-    # shows them behind a nearer surface or outside the image (``depth.hidden_at``), or the search
-    # looked there and found no skin at them (``node.SEEN_SKIN_M``). The selector never publishes one
-    # unseen. Empty when a skin hand was found (not looked for then).
+    # The skeleton hand joints that cannot be seen: the depth image shows them behind a nearer surface
+    # or outside the image (``depth.hidden_at``), or the search looked there and found no skin at them
+    # (``node.SEEN_SKIN_M``). The selector never publishes one unseen, nor holds one against the skin
+    # hand (``select.nearer_other_hand``). With a skin hand, only the joints nearer the robot than it
+    # by ``selector.switch_distance_m`` are looked at (the others are never asked about).
     hidden_hands_m: tuple[Vec3, ...] = ()
     # The light's colour cast was taken off for this frame's colour test (``skin.cast_fallback``:
     # a whole-frame search found no skin without it).

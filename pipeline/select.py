@@ -47,13 +47,19 @@ def skeleton_hand(joints: Joints | None, which: str, robot_m: Vec3,
     return min(hands, key=lambda h: distance(h, ref)) if hands else None
 
 
+def unseen(p: Vec3, hidden_hands_m: tuple[Vec3, ...]) -> bool:
+    """Is skeleton hand ``p`` one the skin branch found not seen (``SkinResult.hidden_hands_m``)?"""
+    return any(distance(p, h) <= HIDDEN_MATCH_M for h in hidden_hands_m)
+
+
 def nearer_other_hand(joints: Joints, skin_m: Vec3, skel_m: Vec3, robot_m: Vec3, switch_distance_m: float,
-                      exclude: frozenset[int], unsteady: set[int], unseen: tuple[Vec3, ...] = ()) -> Vec3 | None:
+                      exclude: frozenset[int], unsteady: set[int],
+                      hidden_hands_m: tuple[Vec3, ...] = ()) -> Vec3 | None:
     """The other hand of a healthy skeleton when it is the hand offered and the skin hand is not: the
     skin hand agrees with the skeleton hand ``skel_m`` of its own arm (within ``switch_distance_m``:
     the skeleton holds that arm where the skin sees it), and the other hand joint, not frozen
-    (``exclude``), not jittering beyond the limit (``unsteady``) and not unseen (``unseen``: the skin
-    branch's ``hidden_hands_m``, hidden in depth, outside the image or with no skin at it; a hand
+    (``exclude``), not jittering beyond the limit (``unsteady``) and not unseen (``hidden_hands_m``:
+    the skin branch's, hidden in depth, outside the image or with no skin at it; a hand
     nobody can see is not the one offered), is nearer the robot than the skin hand by more than
     ``switch_distance_m``. None otherwise (one hand joint only, or none nearer). A joint the tracker
     put on its elbow counts as the hand of that arm: that arm is raised nearer the robot (measured
@@ -63,7 +69,7 @@ def nearer_other_hand(joints: Joints, skin_m: Vec3, skel_m: Vec3, robot_m: Vec3,
         return None
     for j in (LEFT_HAND, RIGHT_HAND):
         p = None if j in exclude or j in unsteady else joints.get(j)
-        if p is None or p == skel_m or any(distance(p, u) <= HIDDEN_MATCH_M for u in unseen):
+        if p is None or p == skel_m or unseen(p, hidden_hands_m):
             continue
         if distance(p, robot_m) < distance(skin_m, robot_m) - switch_distance_m:
             return p
@@ -198,16 +204,16 @@ class SelectorNode:
         # hand it agrees with: the 10 cm rule then keeps the skin hand.
         jitter = self._jitter.update(joints if fresh else None)
         limit = sel.skeleton_jitter_m
-        noisy = limit > 0 and skel is not None and joints is not None and any(
-            jitter.get(j, 0.0) > limit and joints.get(j) == skel for j in (LEFT_HAND, RIGHT_HAND))
+        unsteady = {j for j, v in jitter.items() if limit > 0 and v > limit}
+        noisy = skel is not None and joints is not None and any(joints.get(j) == skel for j in unsteady)
         rule_skel = None if noisy else skel
         if self._window.maxlen != sel.fusion.window:
             self._window = deque(self._window, maxlen=sel.fusion.window)
         if skin.object_m is not None:
             self._last_skin = (skin.object_m, skin.stamp_s)
             offered = None if noisy or skel is None or joints is None else nearer_other_hand(
-                joints, skin.object_m, skel, cfg.robot.camera_position_m, sel.switch_distance_m, frozen,
-                {j for j, v in jitter.items() if limit > 0 and v > limit}, skin.hidden_hands_m)
+                joints, skin.object_m, skel, cfg.robot.camera_position_m, sel.switch_distance_m, frozen, unsteady,
+                skin.hidden_hands_m)
             self._last_withheld = offered is not None
             if offered is not None:
                 robot = cfg.robot.camera_position_m
@@ -230,7 +236,7 @@ class SelectorNode:
             assert self._last_skin is not None
             # ... unless the depth image shows that hand hidden (behind the back, behind a box, out of
             # the frame): a hand nobody can see is not published on the tracker's word alone.
-            hidden = skel is not None and any(distance(skel, h) <= HIDDEN_MATCH_M for h in skin.hidden_hands_m)
+            hidden = skel is not None and unseen(skel, skin.hidden_hands_m)
             # ... nor where the last skin hand was not the hand offered: its arm's joint is not either.
             if (skel is not None and not hidden and not self._last_withheld
                     and distance(skel, self._last_skin[0]) <= sel.switch_distance_m):

@@ -265,3 +265,12 @@ def test_the_skin_hand_is_not_published_where_a_healthy_skeleton_offers_the_othe
     for k in range(cfg.selector.frozen_frames):
         p = node.process(cfg, skin(k, k / 30, rest), joints(k, k / 30, left=(0.3, 0.1 + 0.001 * k, 1.2), right=reach))
     assert p.position_m is not None
+    # Jittering beyond skeleton_jitter_m: once measured, the other joint is no hand offered either.
+    from pipeline.select import JITTER_MIN
+
+    rng = np.random.default_rng(5)
+    node = SelectorNode()
+    for k in range(JITTER_MIN + 4):
+        shaky = tuple(np.add(reach, rng.normal(0, 0.03, 3).clip(-0.05, 0.05)))
+        p = node.process(cfg, skin(k, k / 30, rest), joints(k, k / 30, left=(0.3, 0.1 + 0.001 * k, 1.2), right=shaky))
+    assert p.position_m is not None
