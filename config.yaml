@@ -93,6 +93,7 @@ skin:
     voxel_m: 0.015
     tolerance_m: 0.03
     min_points: 30          # cluster sizes count sampled points (see stride)
+    min_points_depth_m: 0.0 # > 0: farther, as much surface as min_points samples at this depth also counts
     max_points: 50000       # a region is not yet a hand: see hand: below
   palm_offset_m: 0.025      # palm centre lies this far behind the visible skin, along the ray
   depth_noise: auto         # the depth noise against the Kinect-class model (1: as it, 0: none); auto: measured

@@ -205,6 +205,11 @@ class ClusterConfig(_Model):
                            "tolerance keeps the kd-tree small without merging separate blobs)")
     tolerance_m: float = Field(0.03, gt=0.0, le=0.5, description="Euclidean cluster tolerance")
     min_points: int = Field(30, ge=1, le=10_000_000, description="smallest cluster kept (sampled points)")
+    min_points_depth_m: float = Field(0.0, ge=0.0, le=20.0, description="beyond this depth, a cluster is also "
+                                      "kept when it covers as much surface as min_points samples at this depth "
+                                      "(each point weighed (z / this)^2: a pixel's footprint grows with depth); "
+                                      "0, the default: the count alone (1.5 measured on the random suite, not "
+                                      "kept as the default: README, Random suite)")
     max_points: int = Field(50_000, ge=1, le=10_000_000, description="largest cluster kept (sampled points)")
 
     @model_validator(mode="after")

@@ -66,8 +66,15 @@ def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
 
 
 def euclidean_clusters(points: np.ndarray, voxel_m: float, tolerance_m: float, min_points: int,
-                       max_points: int) -> Clusters:
-    """Cluster (M,3) points; keep clusters of min_points..max_points, largest first."""
+                       max_points: int, min_points_depth_m: float = 0.0) -> Clusters:
+    """Cluster (M,3) points (camera frame, sampled on a pixel grid); keep clusters of
+    min_points..max_points, largest first. With ``min_points_depth_m`` (> 0), ``min_points`` is also
+    a surface: a cluster farther than that depth is kept when it covers as much surface as
+    ``min_points`` samples there. A pixel's footprint grows with the square of its depth, so a fixed
+    count asks a hand 2.5 m away for nearly three times the skin it asks at 1.5 m (a hand partly
+    hidden far off was no cluster at all); each point is weighed (z / min_points_depth_m)^2, and a
+    cluster whose weights add up to ``min_points`` is kept too. Nearer than that depth the count
+    alone decides, as before."""
     m = points.shape[0]
     if m == 0:
         return Clusters(np.full(0, -1, dtype=np.int64), np.zeros(0, dtype=np.int64))
@@ -79,7 +86,11 @@ def euclidean_clusters(points: np.ndarray, voxel_m: float, tolerance_m: float, m
     ncomp, vox_label = components(n, pairs)
     point_label = vox_label[inverse]
     sizes = np.bincount(point_label, minlength=ncomp)
-    keep = np.flatnonzero((sizes >= min_points) & (sizes <= max_points))
+    big = sizes >= min_points
+    if min_points_depth_m > 0.0:
+        z2 = np.square(points[:, 2], dtype=np.float64)
+        big |= np.bincount(point_label, weights=z2, minlength=ncomp) >= min_points * min_points_depth_m ** 2
+    keep = np.flatnonzero(big & (sizes <= max_points))
     keep = keep[np.argsort(-sizes[keep], kind="stable")]
     remap = np.full(ncomp, -1, dtype=np.int64)
     remap[keep] = np.arange(keep.size)

@@ -601,7 +601,7 @@ class SkinNode:
             return empty("all skin points lie at the face", n_depth, n_skin, removed)
 
         cc = sc.cluster
-        cl = euclidean_clusters(pts, cc.voxel_m, cc.tolerance_m, cc.min_points, cc.max_points)
+        cl = euclidean_clusters(pts, cc.voxel_m, cc.tolerance_m, cc.min_points, cc.max_points, cc.min_points_depth_m)
         if cl.count == 0:
             return empty(f"no skin cluster of {cc.min_points}-{cc.max_points} points", n_depth, n_skin, removed)
         # Where a region goes on beyond what was seen: a non-skin surface at the same depth (sleeve,

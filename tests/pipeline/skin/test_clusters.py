@@ -35,3 +35,24 @@ def test_size_limits_drop_noise_and_giants() -> None:
 def test_empty_cloud() -> None:
     cl = euclidean_clusters(np.zeros((0, 3), np.float32), 0.01, 0.03, 1, 10)
     assert cl.count == 0 and cl.labels.shape == (0,)
+
+
+def _patch(z: float, cols: int, rows: int, f_px: float = 525.0, stride: int = 2) -> np.ndarray:
+    """A fronto-parallel patch of skin sampled as the depth band samples it: every ``stride`` pixels."""
+    step = z * stride / f_px
+    u, v = np.meshgrid(np.arange(cols) * step, np.arange(rows) * step)
+    return np.stack([u.ravel(), v.ravel(), np.full(u.size, z)], axis=1).astype(np.float32)
+
+
+def test_a_far_cluster_is_kept_for_its_surface_not_its_count() -> None:
+    # 20 samples: fewer than min_points (30). 2.5 m away they cover as much surface as 55 samples at
+    # 1.5 m, so they are a cluster; 1 m away, as much as 9: noise, as with the count alone.
+    far, near = _patch(2.5, 5, 4), _patch(1.0, 5, 4)
+    assert euclidean_clusters(far, 0.015, 0.03, 30, 10_000, min_points_depth_m=1.5).count == 1
+    assert euclidean_clusters(far, 0.015, 0.03, 30, 10_000).count == 0  # the count alone
+    assert euclidean_clusters(near, 0.015, 0.03, 30, 10_000, min_points_depth_m=1.5).count == 0
+    # Nearer than that depth the count alone decides: 30 samples at 1 m are kept either way.
+    assert euclidean_clusters(_patch(1.0, 6, 5), 0.015, 0.03, 30, 10_000, min_points_depth_m=1.5).count == 1
+    # 11 samples 2.5 m away cover as much as 31 at 1.5 m; 10 as much as 28: the limit is the surface.
+    assert euclidean_clusters(_patch(2.5, 11, 1), 0.015, 0.03, 30, 10_000, min_points_depth_m=1.5).count == 1
+    assert euclidean_clusters(_patch(2.5, 10, 1), 0.015, 0.03, 30, 10_000, min_points_depth_m=1.5).count == 0
