@@ -603,7 +603,9 @@ class SkinNode:
         cc = sc.cluster
         cl = euclidean_clusters(pts, cc.voxel_m, cc.tolerance_m, cc.min_points, cc.max_points, cc.min_points_depth_m)
         if cl.count == 0:
-            return empty(f"no skin cluster of {cc.min_points}-{cc.max_points} points", n_depth, n_skin, removed)
+            far = (f" (or as much surface as {cc.min_points} at {cc.min_points_depth_m:g} m, beyond it)"
+                   if cc.min_points_depth_m > 0 else "")
+            return empty(f"no skin cluster of {cc.min_points}-{cc.max_points} points{far}", n_depth, n_skin, removed)
         # Where a region goes on beyond what was seen: a non-skin surface at the same depth (sleeve,
         # hair), a nearer one hiding it, or the border of the image or of the search region.
         grid: list[BandGrid] = []  # built on the first question, once per search

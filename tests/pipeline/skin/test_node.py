@@ -83,6 +83,10 @@ def test_no_skin_and_size_limits_give_reasons(reach_frame: Frame) -> None:
     assert res.object_m is None and "no ycbcr skin pixels" in (res.reason or "")
     res = _run(apply_patch(Config(), {"skin": {"cluster": {"min_points": 5000, "max_points": 6000}}}), reach_frame)
     assert res.object_m is None and "no skin cluster" in (res.reason or "")
+    assert "surface" not in (res.reason or "")  # the count alone, by default
+    res = _run(apply_patch(Config(), {"skin": {"cluster": {"min_points": 5000, "max_points": 6000,
+                                                           "min_points_depth_m": 3.0}}}), reach_frame)
+    assert res.object_m is None and "or as much surface as 5000 at 3 m, beyond it" in (res.reason or "")
 
 
 def test_depth_holes_do_not_move_the_estimate(reach_frame: Frame) -> None:
