@@ -131,6 +131,10 @@ OCCLUDED_DETAIL = ("goes on behind a nearer surface (a limb whose hand is hidden
 FACE_SIZED_DETAIL = ("as wide as a face and not flat (a face seen from the side?): only a healthy skeleton "
                      "hand can vouch for it")
 PIECE_DETAIL = "it goes on at both ends (no free end): only a healthy skeleton hand can vouch for it"
+# On no surface as wide as a body once the floor is taken off (``attach.Bodies``): a thing on a stand or
+# on the floor. Asked only with no healthy skeleton.
+APART_DETAIL = ("on no surface as wide as a body, the floor taken off (a thing on a stand?): only a healthy "
+                "skeleton hand can vouch for it")
 # Skin's chromaticity lies in a narrow band, the skin locus, for every tone and under every common
 # light from horizon sunlight to daylight: melanin and blood and the light's colour temperature all
 # move it along the band, not out of it (Soriano, Martinkauppi, Huovinen and Laaksonen, "Adaptive
@@ -213,6 +217,9 @@ class Hypothesis:
     unlike_fn: Callable[[], bool] | None = None
     # Does it go on behind a nearer surface (``OCCLUDED_MAX``)? None: not judged.
     behind_fn: Callable[[], bool] | None = None
+    # Is it on no surface as wide as a body, the floor taken off (``attach.Bodies.apart``)? None: not
+    # judged (a healthy skeleton says which arm is whose).
+    apart_fn: Callable[[], bool] | None = None
     face_sized: bool = False  # as wide as a face and not flat (``FACE_SIZED_DETAIL``)
     # An extremity's two palm estimates, kept so that the followed hand's open-or-fist weight can be
     # taken over its last frames (``OpenOrFist``), not this one alone: the open hand's palm
@@ -235,13 +242,17 @@ class Hypothesis:
     @property
     def embedded(self) -> bool:
         """Weaker evidence than a hand in the air: as wide as a face, patchy, off the skin locus, unlike
-        the followed hand, going on behind a nearer surface, or its outline a surface at its depth."""
+        the followed hand, going on behind a nearer surface, its outline a surface at its depth, or
+        on no surface as wide as a body (``apart_fn``)."""
         if self._embedded is None:
             why = (FACE_SIZED_DETAIL if self.face_sized else PATCHY_DETAIL if self.patchy
                    else LOCUS_DETAIL if self.locus_fn is not None and self.locus_fn()
                    else UNLIKE_DETAIL if self.unlike_fn is not None and self.unlike_fn()
                    else OCCLUDED_DETAIL if self.behind_fn is not None and self.behind_fn()
-                   else self.embedded_fn() if self.embedded_fn is not None else None)
+                   else self.embedded_fn() if self.embedded_fn is not None
+                   else None)
+            if why is None and self.apart_fn is not None and self.apart_fn():
+                why = APART_DETAIL
             self._embedded, self._weakness = why is not None, why
             if why is not None and self.reason is None and self.detail is None:
                 self.detail = why

@@ -16,6 +16,7 @@ from pipeline.geometry import dist, median
 from pipeline.messages import Candidate, Frame, Joints, SkinResult, Vec3, vec3
 from pipeline.select import FrozenJoints
 from pipeline.skin.adaptive import ThresholdTuner
+from pipeline.skin.attach import Bodies
 from pipeline.skin.calibrate import PersonCalibrator, face_pixels, model_of
 from pipeline.skin.clusters import euclidean_clusters
 from pipeline.skin.colour import PersonModel, balance, person_mask, skin_mask, white_balance_gains
@@ -251,6 +252,10 @@ def _goes_behind(continues: Callable[[np.ndarray], GoesOn], hy: Hypothesis, labe
     if not hy.joined:
         return goes_behind(continues(hy.idx))
     return goes_behind(continues(np.concatenate([hy.idx, np.flatnonzero(np.isin(labels, hy.joined))])))
+
+
+def _apart(bodies: Bodies, pts: np.ndarray, idx: np.ndarray) -> bool:
+    return bodies.apart(pts[idx])
 
 
 def _off_locus(rg_fn: Callable[[], np.ndarray]) -> bool:
@@ -645,6 +650,9 @@ class SkinNode:
         if known is not None and self._face_rgs and _unlike_every_face(known.rg, self._face_rgs):
             known = self._hand_rg = None
         locus = _locus_judges(self._face_rgs)
+        # With no healthy skeleton to say which arm is whose, the surface a candidate is on says whether
+        # it is on somebody's body (built on the first question only).
+        bodies = Bodies(frame.depth_mm, frame.K) if arms is None and cfg.hand.attached else None
         for hy in hyps:
             # Asked by the locus and unlike tests, again by the learning step for the followed hand: once.
             hy.rg_fn = cache(partial(_rg_of, skin_px, hy.idx))
@@ -656,6 +664,8 @@ class SkinNode:
             # parts (a torso) count as occluders.
             hy.behind_fn = partial(_goes_behind, continues, hy, cl.labels)
             hy.face_sized = bool(hy.size[1] >= cfg.face.head.min_width_m and hy.thickness_m >= OPEN_FLAT_M)
+            if bodies is not None:
+                hy.apart_fn = partial(_apart, bodies, pts, hy.idx)
         self._evidence(cfg, frame, hyps, heads, faces, arms, pts, su, sv, pred)
         vouched = None if arms is None else partial(_vouches, arms, hyps)
         leads_into(hyps, pts, su, sv, cl, stride, vouched)

@@ -427,3 +427,40 @@ def test_a_palm_beside_its_own_fingers_does_not_go_on_behind_them() -> None:
     assert _goes_behind(continues, palm, labels)
     palm.joined = (1,)
     assert not _goes_behind(continues, palm, labels)
+
+
+def _ball_between(index: int, seed: int, att: bool) -> tuple[list, np.ndarray]:
+    """A person resting their hands, the skeleton lost from the start, and a ball of their own skin
+    colour on a stand halfway between them and the robot; the ball's centre (camera frame)."""
+    from pipeline.sources.episodes import J as BODY
+    from pipeline.sources.episodes import Thing
+    from pipeline.sources.render import box, ellipsoid
+    from tests.pipeline.scenes import episode, run
+
+    ep = episode(index, seed, skeleton="lost_start", motion="rest", pose="standing")
+    torso = ep.primary.skeleton(0.0, ep.robot_w)[BODY["torso"]]
+    lateral = np.cross(ep.robot_w - torso, [0.0, 0.0, 1.0])
+    c = torso + 0.5 * (ep.robot_w - torso) + 0.2 * lateral / np.linalg.norm(lateral)
+    c[2] = 1.0
+    ball = ellipsoid(c, np.eye(3), np.full(3, 0.06), np.asarray(ep.primary.person.skin_rgb, float), "object")
+    stand = box(np.array([c[0], c[1], 0.47]), np.array([0.04, 0.04, 0.47]), np.array([120.0, 120.0, 125.0]))
+    ep.things = [Thing("tan_plastic", "between", [ball, stand])]
+    return run(ep, 30, patch={"hand": {"attached": att}}), ep.renderer.to_camera(c[None])[0]
+
+
+def test_with_no_skeleton_a_ball_standing_apart_is_not_taken_for_the_hand() -> None:
+    # Suite seed 3 episode 63: a skin-coloured ball on a stand between the person and the robot,
+    # hand-sized, round, nearer the robot than the hands: with no skeleton it passed every shape rule
+    # and was followed in 89 of 90 frames. It is joined to no head by an arm's reach of surface.
+    from tests.pipeline.scenes import errors_cm
+
+    for att in (True, False):
+        res, ball = _ball_between(3, 5, att)
+        on_ball = sum(r.object_m is not None and float(np.linalg.norm(np.array(r.object_m) - ball)) < 0.08
+                      for _, _, r in res)
+        if att:
+            assert on_ball == 0
+            err, n = errors_cm(res)
+            assert n >= 25 and np.count_nonzero(err <= 5) >= 0.8 * n  # the hand is followed instead
+        else:
+            assert on_ball >= 25  # without the rule, the ball is the hand (the test can fail)
