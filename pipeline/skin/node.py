@@ -324,6 +324,7 @@ class SkinNode:
         self._since_full = 0
         self._last_followed: tuple[np.ndarray, float] | None = None
         self._gains: tuple[Frame, bool, np.ndarray | None] | None = None  # this frame's white-balance gains
+        self._bodies: tuple[Frame, Bodies] | None = None  # this frame's surfaces (``hand.attached``)
         # The light's cast is being taken off (``skin.cast_fallback``): the last whole-frame search
         # found no skin without it. Until a whole-frame search finds skin without it again.
         self.cast_off = False
@@ -424,6 +425,12 @@ class SkinNode:
                     dist(np.asarray(h), robot) < tracked - NEARER_HINT_M):
                 return True
         return False
+
+    def _bodies_of(self, frame: Frame) -> Bodies:
+        """The frame's surfaces, one for every search of it (a region, then the whole frame)."""
+        if self._bodies is None or self._bodies[0] is not frame:
+            self._bodies = (frame, Bodies(frame.depth_mm, frame.K))
+        return self._bodies[1]
 
     def _colour_first(self, cfg: Config, frame: Frame, sc: SkinConfig, stride: int,
                       roi: tuple[int, int, int, int] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -652,7 +659,7 @@ class SkinNode:
         locus = _locus_judges(self._face_rgs)
         # With no healthy skeleton to say which arm is whose, the surface a candidate is on says whether
         # it is on somebody's body (built on the first question only).
-        bodies = Bodies(frame.depth_mm, frame.K) if arms is None and cfg.hand.attached else None
+        bodies = self._bodies_of(frame) if arms is None and cfg.hand.attached else None
         for hy in hyps:
             # Asked by the locus and unlike tests, again by the learning step for the followed hand: once.
             hy.rg_fn = cache(partial(_rg_of, skin_px, hy.idx))
