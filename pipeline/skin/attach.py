@@ -29,6 +29,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from pipeline.skin.clusters import KEY_BITS, voxel_keys
+
 VOXEL_M = 0.05
 STEP_PX = 4
 GAP_M = 0.20
@@ -43,17 +45,12 @@ FLOOR_TILT_DEG = 40.0  # the camera looks down (or up) by less than this
 FLOOR_BAND_M = 0.06  # the floor's own depth noise and its seam with what stands on it
 FLOOR_TRIES = 48
 FLOOR_MIN_SHARE = 0.05  # a plane holding fewer cells is no floor in view
-_OFF = 1 << 9  # cell indices offset to be non-negative (+-25 m at 5 cm), 10 bits per axis
-_AROUND = np.array([(dx << 20) + (dy << 10) + dz for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)],
-                   dtype=np.int64)
+_MASK = (1 << KEY_BITS) - 1
+# Key offsets of a cell and its 26 neighbours (``clusters.voxel_keys``' layout).
+_AROUND = np.array([(dx << (2 * KEY_BITS)) + (dy << KEY_BITS) + dz
+                    for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)], dtype=np.int64)
 # Each pair of touching cells once: the 13 of the 26 neighbours whose key is the larger.
 _STEPS = [(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1) if (dx, dy, dz) > (0, 0, 0)]
-
-
-def _keys(points: np.ndarray) -> np.ndarray:
-    k = np.floor(points / VOXEL_M).astype(np.int64) + _OFF
-    np.clip(k, 0, (1 << 10) - 1, out=k)
-    return (k[:, 0] << 20) | (k[:, 1] << 10) | k[:, 2]
 
 
 def floor_plane(cen: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, float] | None:
@@ -113,7 +110,7 @@ class Bodies:
         z = sub[vi, ui].astype(np.float64) * 0.001
         K = self._K
         pts = np.stack([(ui * step - K[0, 2]) * z / K[0, 0], (vi * step - K[1, 2]) * z / K[1, 1], z], axis=1)
-        keys, inv = np.unique(_keys(pts), return_inverse=True)
+        keys, inv = np.unique(voxel_keys(pts, VOXEL_M), return_inverse=True)
         n = keys.size
         counts = np.bincount(inv, minlength=n).astype(np.float64)
         cen = np.stack([np.bincount(inv, pts[:, i], minlength=n) for i in range(3)], axis=1) / counts[:, None]
@@ -126,7 +123,8 @@ class Bodies:
         # Touching cells, each pair once, both off the floor: looked up in a dense grid of the kept
         # cells' index (a few MB over the room, a tenth of the cost of searching the sorted keys).
         kept = np.flatnonzero(keep)
-        ijk = np.stack([(keys[kept] >> 20) & 1023, (keys[kept] >> 10) & 1023, keys[kept] & 1023], axis=1)
+        kk = keys[kept]
+        ijk = np.stack([(kk >> (2 * KEY_BITS)) & _MASK, (kk >> KEY_BITS) & _MASK, kk & _MASK], axis=1)
         ijk -= ijk.min(axis=0) - 1  # a margin of one cell all round: neighbours never index outside
         dense = np.full(tuple(ijk.max(axis=0) + 2), -1, dtype=np.int32)
         dense[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = kept
@@ -161,9 +159,9 @@ class Bodies:
         grid[vi, ui] = np.where(keep[inv], label[inv], -1)
         zg = sub.astype(np.float64) * 0.001
         hidden = np.zeros(n, dtype=np.int64)
-        for ga, gb, za, zb in ((grid[:, :-1], grid[:, 1:], zg[:, :-1], zg[:, 1:]),
-                               (grid[:-1, :], grid[1:, :], zg[:-1, :], zg[1:, :])):
-            for mine, other, zm, zo in ((ga, gb, za, zb), (gb, ga, zb, za)):
+        for first, second, z1, z2 in ((grid[:, :-1], grid[:, 1:], zg[:, :-1], zg[:, 1:]),
+                                      (grid[:-1, :], grid[1:, :], zg[:-1, :], zg[1:, :])):
+            for mine, other, zm, zo in ((first, second, z1, z2), (second, first, z2, z1)):
                 behind = (mine >= 0) & (other >= 0) & (mine != other) & (zo < zm - OCCLUDER_M)
                 hidden += np.bincount(mine[behind], minlength=n)
         sides = np.concatenate([grid[:, 0], grid[:, -1]])
@@ -204,13 +202,13 @@ class Bodies:
             return None
         # The points' own cells and those touching them: a point on a cell's boundary may fall either
         # side of it with another rounding of its depth (float32 points against float64 cells).
-        k = (np.unique(_keys(np.asarray(points, dtype=np.float64)))[:, None] + _AROUND[None, :]).ravel()
+        k = (np.unique(voxel_keys(np.asarray(points, dtype=np.float64), VOXEL_M))[:, None] + _AROUND[None, :]).ravel()
         pos = np.searchsorted(self._keys, k)
         pos[pos >= self._keys.size] = 0
-        found = np.unique(pos[self._keys[pos] == k])
-        found = found[self._keep[found]]
+        cells = np.unique(pos[self._keys[pos] == k])
+        found = cells[self._keep[cells]]
         if not found.size:
-            return None if not np.any(self._keys[pos] == k) else 0.0  # on the floor itself
+            return 0.0 if cells.size else None  # on the floor itself, or no depth there
         labels = np.unique(self._label[found])
         if self._unknown is not None and bool(self._unknown[labels].any()):
             return None  # partly hidden or cut by the image's side: as wide as a body, for all we know

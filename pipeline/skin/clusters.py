@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-_BITS = 21
-_OFF = 1 << (_BITS - 1)
+KEY_BITS = 21  # per axis in ``voxel_keys``
+_OFF = 1 << (KEY_BITS - 1)
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,7 @@ class Clusters:
 def voxel_keys(points: np.ndarray, voxel_m: float) -> np.ndarray:
     """One int64 key per point for its voxel (21 bits per axis: +-10 km at 1 cm)."""
     k = np.floor(points / voxel_m).astype(np.int64) + _OFF
-    return (k[:, 0] << (2 * _BITS)) | (k[:, 1] << _BITS) | k[:, 2]
+    return (k[:, 0] << (2 * KEY_BITS)) | (k[:, 1] << KEY_BITS) | k[:, 2]
 
 
 def components(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:

@@ -249,8 +249,7 @@ class Hypothesis:
                    else LOCUS_DETAIL if self.locus_fn is not None and self.locus_fn()
                    else UNLIKE_DETAIL if self.unlike_fn is not None and self.unlike_fn()
                    else OCCLUDED_DETAIL if self.behind_fn is not None and self.behind_fn()
-                   else self.embedded_fn() if self.embedded_fn is not None
-                   else None)
+                   else self.embedded_fn() if self.embedded_fn is not None else None)
             if why is None and self.apart_fn is not None and self.apart_fn():
                 why = APART_DETAIL
             self._embedded, self._weakness = why is not None, why
