@@ -8,8 +8,10 @@ within ``tolerance_m``, and clusters are the connected components. Sizes count o
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+from scipy.sparse import csr_matrix
 from scipy.spatial import cKDTree
 
 KEY_BITS = 21  # per axis in ``voxel_keys``
@@ -30,6 +32,20 @@ class Clusters:
     @property
     def count(self) -> int:
         return int(self.sizes.size)
+
+    @cached_property
+    def graph(self) -> csr_matrix:
+        """The kept clusters' voxel graph, both directions at once (for ``dijkstra(directed=True)``),
+        weighted by the centroids' distances: built once per frame for every cluster's geodesic
+        searches (a graph per cluster cost more than the searches on a skin-coloured shirt)."""
+        assert self.voxel_label is not None and self.pairs is not None and self.centroids is not None
+        n = self.voxel_label.shape[0]
+        e = self.pairs
+        e = e[self.voxel_label[e[:, 0]] >= 0] if e.size else e.reshape(0, 2)  # edges never cross clusters
+        a, b = e[:, 0], e[:, 1]
+        wts = np.linalg.norm(self.centroids[a] - self.centroids[b], axis=1) + 1e-6
+        return csr_matrix((np.concatenate([wts, wts]), (np.concatenate([a, b]), np.concatenate([b, a]))),
+                          shape=(n, n))
 
 
 def voxel_keys(points: np.ndarray, voxel_m: float) -> np.ndarray:

@@ -60,7 +60,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from pipeline.config import HandConfig
@@ -578,22 +577,6 @@ def attached_points(u: np.ndarray, v: np.ndarray, z: np.ndarray,
     return same, hidden, off, outline
 
 
-def _region_graph(cl: Clusters, k: int) -> tuple[np.ndarray, csr_matrix]:
-    assert cl.voxel_label is not None and cl.pairs is not None and cl.centroids is not None
-    vox = np.flatnonzero(cl.voxel_label == k)
-    local = np.full(cl.voxel_label.shape[0], -1, dtype=np.int64)
-    local[vox] = np.arange(vox.size)
-    e = cl.pairs
-    e = e[cl.voxel_label[e[:, 0]] == k] if e.size else e.reshape(0, 2)
-    a, b = local[e[:, 0]], local[e[:, 1]]
-    wts = np.linalg.norm(cl.centroids[e[:, 0]] - cl.centroids[e[:, 1]], axis=1) + 1e-6
-    # Both directions at once, for ``dijkstra(directed=True)``: the undirected search builds the
-    # transpose and converts the graph on every call (a third of its cost; the same distances).
-    g = csr_matrix((np.concatenate([wts, wts]), (np.concatenate([a, b]), np.concatenate([b, a]))),
-                   shape=(vox.size, vox.size))
-    return vox, g
-
-
 @dataclass
 class Tip:
     """An extremity of a region: the voxels within ``hand.length_m`` of its tip, how wide the region
@@ -611,14 +594,16 @@ def extremities(cl: Clusters, k: int, goes_on: Callable[[np.ndarray, np.ndarray,
     (global) voxels where the region goes on beyond what was seen, outwards (the 3D direction
     ``outward`` at point ``at``)."""
     assert cl.centroids is not None and cl.voxel_points is not None
-    vox, g = _region_graph(cl, k)
+    assert cl.voxel_label is not None
+    vox = np.flatnonzero(cl.voxel_label == k)
+    g = cl.graph  # searched from the region's voxels, on the whole frame's graph: they reach only it
     n = vox.size
     if n < 3:
         return []
     cent = cl.centroids[vox]
     weight = cl.voxel_points[vox].astype(np.float64)
     mid = int(np.argmin(np.linalg.norm(cent - (weight[:, None] * cent).sum(axis=0) / weight.sum(), axis=1)))
-    d = dijkstra(g, directed=True, indices=mid)
+    d = dijkstra(g, directed=True, indices=vox[mid])[vox]
     d = np.where(np.isfinite(d), d, 0.0)
     from_mid = d.copy()
     tips: list[Tip] = []
@@ -631,7 +616,10 @@ def extremities(cl: Clusters, k: int, goes_on: Callable[[np.ndarray, np.ndarray,
         # is most of a hand's length from the tips already found.
         if len(tips) == MAX_TIPS or d[t] < 0.6 * L or from_mid[t] < reach:
             break
-        dt = dijkstra(g, directed=True, indices=t)
+        # Searched no farther than d's largest value (d[t]), or the patch and the band behind it:
+        # beyond that min(d, dt) is d and no test looks, so the answers are those of the full search
+        # (a region of a skin-coloured shirt has thousands of voxels, searched a dozen times).
+        dt = dijkstra(g, directed=True, indices=vox[t], limit=max(float(d[t]), L + 0.05))[vox]
         if from_mid[dt <= 0.03].max() > from_mid[t] + 0.005:
             # Not a geodesic extremum (the side of a limb, farther along it goes on): not a tip.
             d = np.minimum(d, np.where(np.isfinite(dt), dt, np.inf))
