@@ -53,9 +53,13 @@ def test_a_hand_is_on_a_body_and_a_ball_on_a_stand_is_not_with_the_floor_off(mon
     assert hand is not None and hand >= BODY_WIDTH_M and not bodies.apart(_points(d, HAND))
     ball = bodies.width_m(_points(d, BALL))
     assert ball is not None and ball < BODY_WIDTH_M and bodies.apart(_points(d, BALL))
-    # With the floor left on, the stand joins the ball to the person through it.
-    monkeypatch.setattr("pipeline.skin.attach.floor_plane", lambda cen, rng: None)
-    assert not Bodies(d, K).apart(_points(d, BALL))
+    # With the floor left on, the stand joins a ball to the person through it (one held low, so that
+    # the floor between them lies within the region looked at round it).
+    low_ball, low_stand = (2.1, -0.6, -0.5, 0.2, 0.3), (2.1, -0.57, -0.53, 0.3, 0.9)
+    d = _depth([TORSO, *LEGS, HEAD, ARM, HAND, low_ball, low_stand])
+    assert Bodies(d, K).apart(_points(d, low_ball))
+    monkeypatch.setattr("pipeline.skin.attach.floor_plane", lambda cen, rng, samples=None: None)
+    assert not Bodies(d, K).apart(_points(d, low_ball))
 
 
 def test_the_floor_is_found_level_below_the_camera() -> None:
@@ -98,3 +102,18 @@ def test_a_person_half_hidden_behind_a_box_is_not_judged_narrow() -> None:
     bodies = Bodies(d, K)
     assert bodies.width_m(_points(d, fist)) is None  # hidden in part: its width unknown
     assert not bodies.apart(_points(d, fist))
+
+
+def test_the_floor_is_found_where_it_shows_in_a_sixth_of_the_image() -> None:
+    # A wall 3 m away fills the view down to the floor's last 80 rows: three cells drawn from the whole
+    # image are all on the floor once in 200 tries; three close together on the image, one in six.
+    v, u = np.mgrid[0:480, 0:640].astype(np.float64)
+    ry = (v - K[1, 2]) / K[1, 1]
+    z = np.full(u.shape, 3.0)
+    below = ry > 1e-3
+    z[below] = np.minimum(z[below], CAMERA_HEIGHT_M / ry[below])
+    d = np.rint(z * 1000).astype(np.uint16)
+    p = np.array([[0.2, CAMERA_HEIGHT_M - 0.005, 2.6], [0.25, CAMERA_HEIGHT_M - 0.005, 2.62]])
+    assert Bodies(d, K).width_m(p) == 0.0  # on the floor itself
+    wall = _points(d, (3.0, -0.5, 0.5, -0.5, 0.5))
+    assert Bodies(d, K).width_m(wall) is not None
