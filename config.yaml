@@ -133,7 +133,7 @@ hand:                       # what a hand candidate must look like, and how the 
   gate_m: 0.10              # a candidate this near the prediction (plus 3 sigma) is the followed hand
   switch_margin_m: 0.03     # a confirmed hand nearer the robot by more than this takes over
   border_px: 2              # touching the image border: cut, its size is a lower bound
-  attached: false           # true: with no healthy skeleton a candidate must lie on a surface as wide as a body (floor off) to start a track
+  attached: true            # with no healthy skeleton a candidate must lie on a surface as wide as a body (floor off) to start a track
 
 track:                      # Kalman filter on the skin hand and the search region it predicts
   kalman: true

@@ -368,10 +368,11 @@ class HandConfig(_Model):
     border_px: int = Field(2, ge=0, le=100, description="a candidate this close to the image border is cut by "
                            "it: what is seen of it is the least it measures, so one that already reaches 60 % of a "
                            "hand's length is not a hand, and any other needs full confirmation to be taken up")
-    attached: bool = Field(False, description="with no healthy skeleton, a candidate on no surface of the depth "
+    attached: bool = Field(True, description="with no healthy skeleton, a candidate on no surface of the depth "
                            "image as wide as a body once the floor is taken off (a thing on a stand or on the "
-                           "floor) is weaker evidence: it never starts or takes over a track (off by default: "
-                           "10-18 ms of CPU a frame without a skeleton; README, Random suite, stop 53)")
+                           "floor), looked at within 1 m of it, is weaker evidence: it never starts or takes over "
+                           "a track (2-4 ms of CPU per candidate asked, only without a healthy skeleton; README, "
+                           "Random suite, 'On a body')")
 
     @model_validator(mode="after")
     def _sizes(self) -> HandConfig:

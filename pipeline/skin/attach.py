@@ -155,7 +155,9 @@ class _Region:
         cells = np.unique(pos[self.keys[pos] == k])
         found = cells[self.keep[cells]]
         if not found.size:
-            return 0.0 if cells.size else None  # on the floor itself, or no depth there
+            # On the floor itself (within its band), or no depth there: not judged. A hand resting
+            # flat on the floor is as thin as the band; a thing standing on it rises above it.
+            return None
         labels = np.unique(self.label[found])
         if bool(self.unknown[labels].any()):
             return None  # partly hidden or cut by the image's side: as wide as a body, for all we know
@@ -312,8 +314,9 @@ class Bodies:
 
     def width_m(self, points: np.ndarray) -> float | None:
         """How wide across (level) the widest surface that ``points`` (camera frame) lie on is, within
-        ``REGION_M`` of them; None when the image has no depth there, or when one of those surfaces is
-        partly hidden behind a nearer one or cut by the image's side (its width unknown)."""
+        ``REGION_M`` of them; None when the image has no depth there, when they lie on the floor itself
+        (within ``FLOOR_BAND_M`` of it), or when one of those surfaces is partly hidden behind a
+        nearer one or cut by the image's side (its width unknown)."""
         if not self._built:
             self._build()
         if self._pts is None:

@@ -107,13 +107,25 @@ def test_a_person_half_hidden_behind_a_box_is_not_judged_narrow() -> None:
 def test_the_floor_is_found_where_it_shows_in_a_sixth_of_the_image() -> None:
     # A wall 3 m away fills the view down to the floor's last 80 rows: three cells drawn from the whole
     # image are all on the floor once in 200 tries; three close together on the image, one in six.
+    # Only with the floor found is a ball on a stand there apart (else the stand joins it through the
+    # floor to the wall, which the image's sides cut: not judged).
+    ball, stand = (2.5, -0.05, 0.05, 0.45, 0.55), (2.5, -0.02, 0.02, 0.55, CAMERA_HEIGHT_M)
     v, u = np.mgrid[0:480, 0:640].astype(np.float64)
     ry = (v - K[1, 2]) / K[1, 1]
     z = np.full(u.shape, 3.0)
     below = ry > 1e-3
     z[below] = np.minimum(z[below], CAMERA_HEIGHT_M / ry[below])
+    rx = (u - K[0, 2]) / K[0, 0]
+    for zr, x0, x1, y0, y1 in (ball, stand):
+        inside = (rx * zr >= x0) & (rx * zr <= x1) & (ry * zr >= y0) & (ry * zr <= y1)
+        z[inside] = np.minimum(z[inside], zr)
     d = np.rint(z * 1000).astype(np.uint16)
-    p = np.array([[0.2, CAMERA_HEIGHT_M - 0.005, 2.6], [0.25, CAMERA_HEIGHT_M - 0.005, 2.62]])
-    assert Bodies(d, K).width_m(p) == 0.0  # on the floor itself
-    wall = _points(d, (3.0, -0.5, 0.5, -0.5, 0.5))
-    assert Bodies(d, K).width_m(wall) is not None
+    assert Bodies(d, K).apart(_points(d, ball))
+
+
+def test_a_hand_flat_on_the_floor_is_not_judged() -> None:
+    # Within the floor's band (a hand resting on it is as thin as the band) nothing is judged.
+    d = _depth([TORSO, *LEGS, HEAD])
+    p = np.array([[0.6, CAMERA_HEIGHT_M - 0.02, 2.2], [0.65, CAMERA_HEIGHT_M - 0.02, 2.25]])
+    bodies = Bodies(d, K)
+    assert bodies.width_m(p) is None and not bodies.apart(p)

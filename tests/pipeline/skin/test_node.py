@@ -451,7 +451,8 @@ def _ball_between(index: int, seed: int, att: bool) -> tuple[list, np.ndarray]:
 def test_with_no_skeleton_a_ball_standing_apart_is_not_taken_for_the_hand() -> None:
     # Suite seed 3 episode 63: a skin-coloured ball on a stand between the person and the robot,
     # hand-sized, round, nearer the robot than the hands: with no skeleton it passed every shape rule
-    # and was followed in 89 of 90 frames. It is joined to no head by an arm's reach of surface.
+    # and was followed in 89 of 90 frames. Once the floor is taken off it stands on no surface as wide
+    # as a body.
     from tests.pipeline.scenes import errors_cm
 
     for att in (True, False):
