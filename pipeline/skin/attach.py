@@ -35,7 +35,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from pipeline.skin.clusters import KEY_BITS, voxel_keys
+from pipeline.skin.clusters import KEY_BITS, components, voxel_keys
 
 VOXEL_M = 0.05
 STEP_PX = 4
@@ -63,22 +63,14 @@ _AROUND = np.array([(dx << (2 * KEY_BITS)) + (dy << KEY_BITS) + dz
 _STEPS = [(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1) if (dx, dy, dz) > (0, 0, 0)]
 
 
-def floor_plane(cen: np.ndarray, rng: np.random.Generator,
-                samples: np.ndarray | None = None) -> tuple[np.ndarray, float] | None:
+def floor_plane(cen: np.ndarray, samples: np.ndarray) -> tuple[np.ndarray, float] | None:
     """The floor among the cell centroids ``cen``: (unit normal pointing up, offset) with
     ``n . p + d`` the height of ``p`` above it; None when no level plane holds ``FLOOR_MIN_SHARE``.
-    The planes tried are through the three points of each of ``samples`` (tries, 3, 3), or through
-    three cells drawn at random."""
+    The planes tried are through the three points of each of ``samples`` (tries, 3, 3)."""
     n = cen.shape[0]
-    if n < 50:
+    if n < 50 or not samples.shape[0]:
         return None
-    if samples is None:
-        picks = rng.integers(0, n, size=(FLOOR_TRIES, 3))
-        a, b, c = cen[picks[:, 0]], cen[picks[:, 1]], cen[picks[:, 2]]
-    elif not samples.shape[0]:
-        return None
-    else:
-        a, b, c = samples[:, 0], samples[:, 1], samples[:, 2]
+    a, b, c = samples[:, 0], samples[:, 1], samples[:, 2]
     normals = np.cross(b - a, c - a)
     norm = np.linalg.norm(normals, axis=1)
     ok = norm > 1e-9
@@ -103,23 +95,13 @@ def floor_plane(cen: np.ndarray, rng: np.random.Generator,
     return nrm, float(-nrm @ mid)
 
 
-def _merged(m: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Per node of a graph of ``m`` nodes with edges ``a``-``b``: the least node of its component
-    (hooking and pointer jumping; a few rounds on the graph of a region's surfaces, where scipy's
-    set-up costs more than the work)."""
-    lab = np.arange(m)
-    while True:
-        x, y = lab[a], lab[b]
-        diff = x != y
-        if not diff.any():
-            return lab
-        a, b, x, y = a[diff], b[diff], x[diff], y[diff]
-        np.minimum.at(lab, np.maximum(x, y), np.minimum(x, y))
-        while True:
-            nxt = lab[lab]
-            if np.array_equal(nxt, lab):
-                break
-            lab = nxt
+def _cells(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``VOXEL_M`` cells of points ``pts``: their sorted keys, each point's cell, their centroids."""
+    keys, inv = np.unique(voxel_keys(pts, VOXEL_M), return_inverse=True)
+    n = keys.size
+    counts = np.bincount(inv, minlength=n).astype(np.float64)
+    cen = np.stack([np.bincount(inv, pts[:, i], minlength=n) for i in range(3)], axis=1) / counts[:, None]
+    return keys, inv, cen
 
 
 class _Region:
@@ -198,15 +180,12 @@ class Bodies:
         self._pts = self._points_of(sub, step)
         # The floor from the cells of every other sampled pixel: a quarter of the points, and the
         # floor is large (5 % of the cells at least).
-        coarse = self._pts[::2, ::2][self._valid[::2, ::2]]
-        _, inv = np.unique(voxel_keys(coarse, VOXEL_M), return_inverse=True)
-        counts = np.bincount(inv).astype(np.float64)
-        cen = np.stack([np.bincount(inv, coarse[:, i]) for i in range(3)], axis=1) / counts[:, None]
+        grid, ok = self._pts[::2, ::2], self._valid[::2, ::2]
+        _, _, cen = _cells(grid[ok])
         # The planes tried are each through three points close together on the image (a corner and two
         # more FLOOR_SPAN_PX sampled pixels along and down): mostly on one surface, so that a floor
-        # showing in a fifth of the image is tried many times over (three cells drawn from the whole
-        # image all fall on it once in a hundred tries).
-        grid, ok = self._pts[::2, ::2], self._valid[::2, ::2]
+        # showing in a sixth of the image is tried many times over (three cells drawn from the whole
+        # image all fall on it once in 200 tries).
         o = FLOOR_SPAN_PX
         samples = np.empty((0, 3, 3))
         if ok.shape[0] > o and ok.shape[1] > o:
@@ -216,7 +195,7 @@ class Bodies:
             three = ok[r, c] & ok[r + o, c] & ok[r, c + o]
             r, c = r[three][:FLOOR_TRIES], c[three][:FLOOR_TRIES]
             samples = np.stack([grid[r, c], grid[r + o, c], grid[r, c + o]], axis=1)
-        self._floor = floor_plane(cen, np.random.default_rng(0), samples)
+        self._floor = floor_plane(cen, samples)
         self._off = self._valid.copy()
         if self._floor is not None:
             up, off = self._floor
@@ -243,11 +222,8 @@ class Bodies:
         vi, ui = np.nonzero(inside)
         if not vi.size:
             return None
-        pts = wpts[vi, ui]
-        keys, inv = np.unique(voxel_keys(pts, VOXEL_M), return_inverse=True)
+        keys, inv, cen = _cells(wpts[vi, ui])
         n = keys.size
-        counts = np.bincount(inv, minlength=n).astype(np.float64)
-        cen = np.stack([np.bincount(inv, pts[:, i], minlength=n) for i in range(3)], axis=1) / counts[:, None]
         up = np.array([0.0, -1.0, 0.0])
         keep = np.ones(n, dtype=bool)
         if self._floor is not None:
@@ -287,7 +263,8 @@ class Bodies:
                 cross = la != lb
                 if cross.any():
                     # The surfaces joined: components of the (small) graph of surfaces, not of cells.
-                    label = _merged(int(label.max()) + 1, la[cross], lb[cross])[label]
+                    _, joined = components(int(label.max()) + 1, np.stack([la[cross], lb[cross]], axis=1))
+                    label = joined[label]
         # A surface partly hidden behind a nearer one, or cut by the image's side, may be wider than it
         # shows (a person behind a box on a stand): its width is not judged. On the sampled image, a
         # pixel of it beside (4 neighbours) a pixel of another surface (off the floor: outside the

@@ -58,7 +58,7 @@ def test_a_hand_is_on_a_body_and_a_ball_on_a_stand_is_not_with_the_floor_off(mon
     low_ball, low_stand = (2.1, -0.6, -0.5, 0.2, 0.3), (2.1, -0.57, -0.53, 0.3, 0.9)
     d = _depth([TORSO, *LEGS, HEAD, ARM, HAND, low_ball, low_stand])
     assert Bodies(d, K).apart(_points(d, low_ball))
-    monkeypatch.setattr("pipeline.skin.attach.floor_plane", lambda cen, rng, samples=None: None)
+    monkeypatch.setattr("pipeline.skin.attach.floor_plane", lambda cen, samples: None)
     assert not Bodies(d, K).apart(_points(d, low_ball))
 
 
@@ -68,7 +68,8 @@ def test_the_floor_is_found_level_below_the_camera() -> None:
     z = d[v, u].astype(np.float64) / 1000.0
     ok = z > 0
     pts = np.stack([(u[ok] - K[0, 2]) * z[ok] / K[0, 0], (v[ok] - K[1, 2]) * z[ok] / K[1, 1], z[ok]], axis=1)
-    got = floor_plane(pts, np.random.default_rng(0))
+    # Planes through three of its points drawn at random (the floor is most of them).
+    got = floor_plane(pts, pts[np.random.default_rng(0).integers(0, pts.shape[0], size=(48, 3))])
     assert got is not None
     normal, offset = got
     assert normal[1] < -0.99  # up is -y
